@@ -1,0 +1,86 @@
+//! Single-relaxation-time (BGK) collision.
+
+use core::marker::PhantomData;
+
+use super::{Collision, check_tau};
+use crate::error::LbmError;
+use crate::lane::Lane;
+use crate::lattice::Lattice;
+use crate::moments::{c_dot, density_momentum, equilibrium_base, equilibrium_i};
+use crate::real::Real;
+
+/// Bhatnagar-Gross-Krook collision: f_i <- f_i + (f_i^eq - f_i) / tau, with Guo forcing.
+#[derive(Clone, Copy, Debug)]
+pub struct Bgk<T: Real> {
+    tau: T,
+    omega: T,
+    _t: PhantomData<T>,
+}
+
+impl<T: Real> Bgk<T> {
+    /// BGK with relaxation time `tau` (> 1/2).
+    pub fn new(tau: f64) -> Result<Self, LbmError> {
+        check_tau(tau)?;
+        Ok(Self {
+            tau: T::c(tau),
+            omega: T::c(1.0 / tau),
+            _t: PhantomData,
+        })
+    }
+
+    /// Relaxation rate omega = 1 / tau.
+    pub fn omega(&self) -> T {
+        self.omega
+    }
+}
+
+impl<L: Lattice, T: Real> Collision<L, T> for Bgk<T> {
+    fn name(&self) -> &'static str {
+        "bgk"
+    }
+
+    fn relaxation_time(&self) -> T {
+        self.tau
+    }
+
+    #[inline(always)]
+    fn collide<V: Lane<Scalar = T>>(&self, f: &mut L::Pops<V>, force: Option<&[V; 3]>) {
+        let (rho, mut u) = density_momentum::<L, V>(f);
+        let one = T::one();
+        let inv_rho = V::splat(rho.token(), one) / rho;
+        let half = T::c(0.5);
+        if let Some(force) = force {
+            for a in 0..L::D {
+                u[a] = (u[a] + force[a] * half) * inv_rho;
+            }
+        } else {
+            for a in 0..L::D {
+                u[a] = u[a] * inv_rho;
+            }
+        }
+        let base = equilibrium_base::<L, V>(&u);
+        let omega = self.omega;
+        let keep = one - omega;
+        let zero = V::splat(rho.token(), T::zero());
+        let forcing = force.map(|force| {
+            // Guo: S_i = (1 - omega/2) w_i [3 (c_i - u) + 9 (c_i.u) c_i] . F
+            let mut u_dot_f = u[0] * force[0];
+            for a in 1..L::D {
+                u_dot_f += u[a] * force[a];
+            }
+            (force, u_dot_f * T::c(3.0))
+        });
+        for i in 0..L::Q {
+            let feq = equilibrium_i::<L, V>(i, rho, &u, base);
+            let mut post = f[i] * keep + feq * omega;
+            if let Some((force, u_dot_f3)) = forcing {
+                let prefactor = (one - omega * half) * T::c(L::W[i]);
+                let cf = c_dot::<L, V>(i, force, zero);
+                let cu = c_dot::<L, V>(i, &u, zero);
+                let s = cf * T::c(3.0) - u_dot_f3 + cu * cf * T::c(9.0);
+                post += s * prefactor;
+            }
+            f[i] = post;
+        }
+    }
+}

@@ -1,0 +1,126 @@
+//! Two-relaxation-time (TRT) collision (Ginzburg, d'Humieres et al.).
+
+use super::{Collision, check_tau};
+use crate::error::LbmError;
+use crate::lane::Lane;
+use crate::lattice::Lattice;
+use crate::moments::{c_dot, density_momentum, equilibrium_base, equilibrium_i};
+use crate::real::Real;
+
+/// Two-relaxation-time collision: the symmetric part of f - f^eq relaxes with tau+ (viscosity),
+/// the antisymmetric part with tau-, tied by the magic parameter Lambda = (tau+ - 1/2)(tau- - 1/2).
+///
+/// Lambda = 3/16 puts halfway bounce-back walls exactly halfway between nodes for Poiseuille flow;
+/// Lambda = 1/4 is the most stable choice.
+#[derive(Clone, Copy, Debug)]
+pub struct Trt<T: Real> {
+    tau_plus: T,
+    omega_plus: T,
+    omega_minus: T,
+    magic: f64,
+}
+
+impl<T: Real> Trt<T> {
+    /// The default magic parameter, 3/16.
+    pub const DEFAULT_MAGIC: f64 = 3.0 / 16.0;
+
+    /// TRT with shear relaxation time `tau` (> 1/2) and the default magic parameter 3/16.
+    pub fn new(tau: f64) -> Result<Self, LbmError> {
+        Self::with_magic(tau, Self::DEFAULT_MAGIC)
+    }
+
+    /// TRT with shear relaxation time `tau` and magic parameter `magic` (> 0).
+    pub fn with_magic(tau: f64, magic: f64) -> Result<Self, LbmError> {
+        check_tau(tau)?;
+        if !(magic > 0.0) || !magic.is_finite() {
+            return Err(LbmError::OutOfRange {
+                name: "magic parameter Lambda",
+                value: magic,
+                allowed: "Lambda > 0 (3/16 default, 1/4 most stable)",
+            });
+        }
+        let tau_minus = 0.5 + magic / (tau - 0.5);
+        Ok(Self {
+            tau_plus: T::c(tau),
+            omega_plus: T::c(1.0 / tau),
+            omega_minus: T::c(1.0 / tau_minus),
+            magic,
+        })
+    }
+
+    /// The magic parameter Lambda.
+    pub fn magic(&self) -> f64 {
+        self.magic
+    }
+}
+
+impl<L: Lattice, T: Real> Collision<L, T> for Trt<T> {
+    fn name(&self) -> &'static str {
+        "trt"
+    }
+
+    fn relaxation_time(&self) -> T {
+        self.tau_plus
+    }
+
+    #[inline(always)]
+    fn collide<V: Lane<Scalar = T>>(&self, f: &mut L::Pops<V>, force: Option<&[V; 3]>) {
+        let (rho, mut u) = density_momentum::<L, V>(f);
+        let one = T::one();
+        let half = T::c(0.5);
+        let inv_rho = V::splat(rho.token(), one) / rho;
+        if let Some(force) = force {
+            for a in 0..L::D {
+                u[a] = (u[a] + force[a] * half) * inv_rho;
+            }
+        } else {
+            for a in 0..L::D {
+                u[a] = u[a] * inv_rho;
+            }
+        }
+        let base = equilibrium_base::<L, V>(&u);
+        let (wp, wm) = (self.omega_plus, self.omega_minus);
+        let zero = V::splat(rho.token(), T::zero());
+        let u_dot_f3 = force.map(|force| {
+            let mut s = u[0] * force[0];
+            for a in 1..L::D {
+                s += u[a] * force[a];
+            }
+            s * T::c(3.0)
+        });
+        for i in 0..L::Q {
+            let o = L::OPPOSITE[i];
+            if o == i {
+                // Rest population: symmetric only.
+                let feq = equilibrium_i::<L, V>(i, rho, &u, base);
+                let mut post = f[i] - (f[i] - feq) * wp;
+                if let Some(u_dot_f3) = u_dot_f3 {
+                    post -= u_dot_f3 * ((one - wp * half) * T::c(L::W[i]));
+                }
+                f[i] = post;
+                continue;
+            }
+            if o < i {
+                continue;
+            }
+            let feq_i = equilibrium_i::<L, V>(i, rho, &u, base);
+            let feq_o = equilibrium_i::<L, V>(o, rho, &u, base);
+            let sym = ((f[i] + f[o]) - (feq_i + feq_o)) * (wp * half);
+            let anti = ((f[i] - f[o]) - (feq_i - feq_o)) * (wm * half);
+            let mut post_i = f[i] - sym - anti;
+            let mut post_o = f[o] - sym + anti;
+            if let (Some(force), Some(u_dot_f3)) = (force, u_dot_f3) {
+                // Guo source split into its even part (relaxed with omega+) and odd part (omega-).
+                let w = T::c(L::W[i]);
+                let cf = c_dot::<L, V>(i, force, zero);
+                let cu = c_dot::<L, V>(i, &u, zero);
+                let even = (cu * cf * T::c(9.0) - u_dot_f3) * ((one - wp * half) * w);
+                let odd = cf * ((one - wm * half) * w * T::c(3.0));
+                post_i += even + odd;
+                post_o += even - odd;
+            }
+            f[i] = post_i;
+            f[o] = post_o;
+        }
+    }
+}

@@ -1,0 +1,251 @@
+//! Lanes: one kernel source for a scalar cell and a SIMD block of cells.
+//!
+//! A collision operator is written once over `V: Lane`; with `V = f64` it relaxes one cell, with
+//! `V = SimdF64<Avx512>` it relaxes eight neighbouring cells of a row at once.
+
+use core::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
+
+use fearless_simd::{Simd, SimdBase};
+
+use crate::real::Real;
+
+/// A value holding one or more cells' worth of one floating-point quantity.
+pub trait Lane:
+    Copy
+    + Send
+    + Sync
+    + core::fmt::Debug
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+    + AddAssign
+    + SubAssign
+    + MulAssign
+    + Add<<Self as Lane>::Scalar, Output = Self>
+    + Sub<<Self as Lane>::Scalar, Output = Self>
+    + Mul<<Self as Lane>::Scalar, Output = Self>
+{
+    /// The element type of each lane.
+    type Scalar: Real;
+    /// What it takes to build a value (the instruction-set token for SIMD, `()` for scalars).
+    type Token: Copy + Send + Sync;
+    /// Number of cells held.
+    const LANES: usize;
+    /// All lanes set to `x`.
+    fn splat(token: Self::Token, x: Self::Scalar) -> Self;
+    /// The token this value was built with.
+    fn token(self) -> Self::Token;
+    /// Loads `LANES` consecutive values from the start of `src`.
+    fn load(token: Self::Token, src: &[Self::Scalar]) -> Self;
+    /// Stores `LANES` consecutive values at the start of `dst`.
+    fn store(self, dst: &mut [Self::Scalar]);
+    /// Value of lane `i`.
+    fn lane(self, i: usize) -> Self::Scalar;
+    /// Lane-wise maximum.
+    fn max(self, other: Self) -> Self;
+    /// Lane-wise minimum.
+    fn min(self, other: Self) -> Self;
+}
+
+macro_rules! scalar_lane {
+    ($t:ty) => {
+        impl Lane for $t {
+            type Scalar = $t;
+            type Token = ();
+            const LANES: usize = 1;
+            #[inline(always)]
+            fn splat(_: (), x: $t) -> Self {
+                x
+            }
+            #[inline(always)]
+            fn token(self) {}
+            #[inline(always)]
+            fn load(_: (), src: &[$t]) -> Self {
+                src[0]
+            }
+            #[inline(always)]
+            fn store(self, dst: &mut [$t]) {
+                dst[0] = self;
+            }
+            #[inline(always)]
+            fn lane(self, _: usize) -> $t {
+                self
+            }
+            #[inline(always)]
+            fn max(self, other: Self) -> Self {
+                <$t>::max(self, other)
+            }
+            #[inline(always)]
+            fn min(self, other: Self) -> Self {
+                <$t>::min(self, other)
+            }
+        }
+    };
+}
+scalar_lane!(f32);
+scalar_lane!(f64);
+
+macro_rules! simd_lane {
+    ($name:ident, $t:ty, $vec:ident, $doc:literal) => {
+        #[doc = $doc]
+        #[derive(Clone, Copy, Debug)]
+        pub struct $name<S: Simd>(pub S::$vec);
+
+        impl<S: Simd> Lane for $name<S> {
+            type Scalar = $t;
+            type Token = S;
+            const LANES: usize = <S::$vec as SimdBase<S>>::LEN;
+            #[inline(always)]
+            fn splat(token: S, x: $t) -> Self {
+                Self(<S::$vec as SimdBase<S>>::splat(token, x))
+            }
+            #[inline(always)]
+            fn token(self) -> S {
+                fearless_simd::ExtractToken::token(&self.0)
+            }
+            #[inline(always)]
+            fn load(token: S, src: &[$t]) -> Self {
+                Self(<S::$vec as SimdBase<S>>::from_slice(
+                    token,
+                    &src[..Self::LANES],
+                ))
+            }
+            #[inline(always)]
+            fn store(self, dst: &mut [$t]) {
+                self.0.store_slice(&mut dst[..Self::LANES]);
+            }
+            #[inline(always)]
+            fn lane(self, i: usize) -> $t {
+                self.0[i]
+            }
+            #[inline(always)]
+            fn max(self, other: Self) -> Self {
+                Self(self.0.max(other.0))
+            }
+            #[inline(always)]
+            fn min(self, other: Self) -> Self {
+                Self(self.0.min(other.0))
+            }
+        }
+
+        impl<S: Simd> Add for $name<S> {
+            type Output = Self;
+            #[inline(always)]
+            fn add(self, o: Self) -> Self {
+                Self(self.0 + o.0)
+            }
+        }
+        impl<S: Simd> Sub for $name<S> {
+            type Output = Self;
+            #[inline(always)]
+            fn sub(self, o: Self) -> Self {
+                Self(self.0 - o.0)
+            }
+        }
+        impl<S: Simd> Mul for $name<S> {
+            type Output = Self;
+            #[inline(always)]
+            fn mul(self, o: Self) -> Self {
+                Self(self.0 * o.0)
+            }
+        }
+        impl<S: Simd> Div for $name<S> {
+            type Output = Self;
+            #[inline(always)]
+            fn div(self, o: Self) -> Self {
+                Self(self.0 / o.0)
+            }
+        }
+        impl<S: Simd> Neg for $name<S> {
+            type Output = Self;
+            #[inline(always)]
+            fn neg(self) -> Self {
+                Self(-self.0)
+            }
+        }
+        impl<S: Simd> Add<$t> for $name<S> {
+            type Output = Self;
+            #[inline(always)]
+            fn add(self, o: $t) -> Self {
+                Self(self.0 + o)
+            }
+        }
+        impl<S: Simd> Sub<$t> for $name<S> {
+            type Output = Self;
+            #[inline(always)]
+            fn sub(self, o: $t) -> Self {
+                Self(self.0 - o)
+            }
+        }
+        impl<S: Simd> Mul<$t> for $name<S> {
+            type Output = Self;
+            #[inline(always)]
+            fn mul(self, o: $t) -> Self {
+                Self(self.0 * o)
+            }
+        }
+        impl<S: Simd> AddAssign for $name<S> {
+            #[inline(always)]
+            fn add_assign(&mut self, o: Self) {
+                self.0 = self.0 + o.0;
+            }
+        }
+        impl<S: Simd> SubAssign for $name<S> {
+            #[inline(always)]
+            fn sub_assign(&mut self, o: Self) {
+                self.0 = self.0 - o.0;
+            }
+        }
+        impl<S: Simd> MulAssign for $name<S> {
+            #[inline(always)]
+            fn mul_assign(&mut self, o: Self) {
+                self.0 = self.0 * o.0;
+            }
+        }
+    };
+}
+
+simd_lane!(
+    SimdF64,
+    f64,
+    f64s,
+    "Native-width SIMD vector of `f64` for instruction set `S` (8 lanes on AVX-512, 4 on AVX2)."
+);
+simd_lane!(
+    SimdF32,
+    f32,
+    f32s,
+    "Native-width SIMD vector of `f32` for instruction set `S` (16 lanes on AVX-512, 8 on AVX2)."
+);
+
+/// The SIMD instruction set chosen at run time on this machine, by name (`"avx512"`, `"avx2"`, ...).
+pub fn simd_level_name() -> &'static str {
+    #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+    {
+        let level = fearless_simd::Level::new();
+        if level.as_avx512().is_some() {
+            return "avx512";
+        } else if level.as_avx2().is_some() {
+            return "avx2";
+        } else if level.as_sse4_2().is_some() {
+            return "sse4.2";
+        }
+    }
+    #[cfg(target_arch = "aarch64")]
+    if fearless_simd::Level::new().as_neon().is_some() {
+        return "neon";
+    }
+    "baseline"
+}
+
+/// Sum of a scalar over all lanes, lane 0 first (a fixed order, so the result is deterministic).
+#[inline]
+pub fn lane_sum<V: Lane>(v: V) -> V::Scalar {
+    let mut s = v.lane(0);
+    for i in 1..V::LANES {
+        s = s + v.lane(i);
+    }
+    s
+}

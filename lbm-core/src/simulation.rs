@@ -1,0 +1,153 @@
+//! A simulation: populations, a collision operator, a body force and a halo rule, as types.
+
+use crate::collision::Collision;
+use crate::forcing::{BodyForce, NoForce};
+use crate::grid::Grid;
+use crate::halo::{HaloRule, Periodic};
+use crate::health::{self, HealthError, HealthReport};
+use crate::lattice::Lattice;
+use crate::moments::{density_momentum, velocity};
+use crate::populations::Populations;
+use crate::real::Real;
+use crate::stream::{Kernel, stream_collide};
+
+/// Owns the two population buffers and the (monomorphised) pieces of a time step.
+///
+/// Absent pieces are zero-sized: [`NoForce`] and [`Periodic`] by default.
+#[derive(Clone, Debug)]
+pub struct Simulation<L: Lattice, T: Real, C, F = NoForce, H = Periodic> {
+    f: Populations<L, T>,
+    scratch: Populations<L, T>,
+    collision: C,
+    force: F,
+    halo: H,
+    kernel: Kernel,
+    time: u64,
+}
+
+impl<L: Lattice, T: Real, C: Collision<L, T>> Simulation<L, T, C> {
+    /// A periodic, force-free simulation on `grid`, all cells at rest with density 1.
+    pub fn new(grid: Grid, collision: C) -> Self {
+        let mut f = Populations::new(grid);
+        f.fill_equilibrium(|_, _, _| (T::one(), [T::zero(); 3]));
+        Self {
+            scratch: f.clone(),
+            f,
+            collision,
+            force: NoForce,
+            halo: Periodic,
+            kernel: Kernel::default(),
+            time: 0,
+        }
+    }
+}
+
+impl<L, T, C, F, H> Simulation<L, T, C, F, H>
+where
+    L: Lattice,
+    T: Real,
+    C: Collision<L, T>,
+    F: BodyForce<T>,
+    H: HaloRule<L, T>,
+{
+    /// The same simulation driven by body force `force`.
+    pub fn with_force<F2: BodyForce<T>>(self, force: F2) -> Simulation<L, T, C, F2, H> {
+        Simulation {
+            f: self.f,
+            scratch: self.scratch,
+            collision: self.collision,
+            force,
+            halo: self.halo,
+            kernel: self.kernel,
+            time: self.time,
+        }
+    }
+
+    /// The same simulation with halo rule `halo` (walls on the domain sides, ...).
+    pub fn with_halo<H2: HaloRule<L, T>>(self, halo: H2) -> Simulation<L, T, C, F, H2> {
+        Simulation {
+            f: self.f,
+            scratch: self.scratch,
+            collision: self.collision,
+            force: self.force,
+            halo,
+            kernel: self.kernel,
+            time: self.time,
+        }
+    }
+
+    /// Selects the scalar or SIMD code path.
+    pub fn with_kernel(mut self, kernel: Kernel) -> Self {
+        self.kernel = kernel;
+        self
+    }
+
+    /// The grid.
+    pub fn grid(&self) -> &Grid {
+        self.f.grid()
+    }
+
+    /// Post-collision populations after the last step.
+    pub fn populations(&self) -> &Populations<L, T> {
+        &self.f
+    }
+
+    /// Mutable populations, e.g. to set an initial state.
+    pub fn populations_mut(&mut self) -> &mut Populations<L, T> {
+        &mut self.f
+    }
+
+    /// The collision operator.
+    pub fn collision(&self) -> &C {
+        &self.collision
+    }
+
+    /// Number of steps done.
+    pub fn time(&self) -> u64 {
+        self.time
+    }
+
+    /// The code path in use.
+    pub fn kernel(&self) -> Kernel {
+        self.kernel
+    }
+
+    /// One time step: halo rule, then fused stream + collide.
+    pub fn step(&mut self) {
+        self.halo.fill(&mut self.f, self.time);
+        stream_collide(
+            &self.f,
+            &mut self.scratch,
+            &self.collision,
+            &self.force,
+            self.kernel,
+        );
+        core::mem::swap(&mut self.f, &mut self.scratch);
+        self.time += 1;
+    }
+
+    /// `steps` time steps.
+    pub fn run(&mut self, steps: u64) {
+        for _ in 0..steps {
+            self.step();
+        }
+    }
+
+    /// Density and velocity of interior cell `(x, y, z)`, with the half-force correction.
+    pub fn macroscopic(&self, x: usize, y: usize, z: usize) -> (T, [T; 3]) {
+        let cell = self.f.cell(x, y, z);
+        let force = if F::ACTIVE {
+            let v: [T; 3] = self.force.lanes::<T>((), x, y, z);
+            v
+        } else {
+            [T::zero(); 3]
+        };
+        let rho = density_momentum::<L, T>(&cell).0;
+        (rho, velocity::<L, T>(&cell, force))
+    }
+
+    /// Checks every cell for NaN, non-positive density and Mach >= `mach_limit`.
+    pub fn health(&self, mach_limit: f64) -> Result<HealthReport, HealthError> {
+        health::check(&self.f, self.time, mach_limit)
+    }
+}
