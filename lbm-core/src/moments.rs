@@ -81,7 +81,8 @@ pub fn density<L: Lattice, T: Real>(f: &L::Pops<T>) -> T {
     density_momentum::<L, T>(f).0
 }
 
-/// Velocity of one cell, `sum f c / rho` (plus `F / (2 rho)` for a body force `F`, as in Guo forcing).
+/// Velocity of one cell from pre-collision populations: `(sum f c + F/2) / rho` (Guo forcing;
+/// pass zeros without a force).
 pub fn velocity<L: Lattice, T: Real>(f: &L::Pops<T>, force: [T; 3]) -> [T; 3] {
     let (rho, j) = density_momentum::<L, T>(f);
     let half = T::c(0.5);

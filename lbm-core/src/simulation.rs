@@ -6,7 +6,7 @@ use crate::grid::Grid;
 use crate::halo::{HaloRule, Periodic};
 use crate::health::{self, HealthError, HealthReport};
 use crate::lattice::Lattice;
-use crate::moments::{density_momentum, velocity};
+use crate::moments::density_momentum;
 use crate::populations::Populations;
 use crate::real::Real;
 use crate::stream::{Kernel, stream_collide};
@@ -133,17 +133,20 @@ where
         }
     }
 
-    /// Density and velocity of interior cell `(x, y, z)`, with the half-force correction.
+    /// Density and velocity of interior cell `(x, y, z)` at its last collision.
+    ///
+    /// The stored populations are post-collision. Collision conserves mass, and with Guo forcing
+    /// (BGK or TRT alike) it adds exactly F to the momentum, so the fluid velocity
+    /// u = (sum f c + F/2) / rho of the pre-collision state is (sum f* c - F/2) / rho here.
     pub fn macroscopic(&self, x: usize, y: usize, z: usize) -> (T, [T; 3]) {
         let cell = self.f.cell(x, y, z);
-        let force = if F::ACTIVE {
-            let v: [T; 3] = self.force.lanes::<T>((), x, y, z);
-            v
-        } else {
-            [T::zero(); 3]
-        };
-        let rho = density_momentum::<L, T>(&cell).0;
-        (rho, velocity::<L, T>(&cell, force))
+        let (rho, j) = density_momentum::<L, T>(&cell);
+        if !F::ACTIVE {
+            return (rho, j.map(|c| c / rho));
+        }
+        let force: [T; 3] = self.force.lanes::<T>((), x, y, z);
+        let half = T::c(0.5);
+        (rho, [0, 1, 2].map(|a| (j[a] - force[a] * half) / rho))
     }
 
     /// Checks every cell for NaN, non-positive density and Mach >= `mach_limit`.

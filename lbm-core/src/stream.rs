@@ -53,8 +53,11 @@ pub fn stream_collide<L, T, C, F>(
     let len = src.line_len();
     let src = src.data();
     let level = fearless_simd::Level::new();
+    // Tasks of at least ~16k cells: small grids stay on one thread instead of paying for the split.
+    let min_lines = (16_384 / grid.nx()).max(1);
     dst.data_mut()
         .par_chunks_mut(len)
+        .with_min_len(min_lines)
         .enumerate()
         .for_each(|(r, out)| {
             if !grid.is_interior_line(r) {

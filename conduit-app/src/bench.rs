@@ -1,0 +1,113 @@
+//! `conduit bench`: the bare kernel on a periodic N^D box, in MLUPS.
+
+use std::time::Instant;
+
+use anyhow::Result;
+use lbm_core::{Collision, Grid, Kernel, Lattice, Real, Simulation};
+use serde_json::json;
+
+use crate::dispatch::Job;
+use crate::report::Report;
+
+/// A periodic `n`^D box holding a smooth vortex flow (so the collision does real work).
+pub fn periodic_case<L: Lattice, T: Real, C: Collision<L, T>>(
+    n: usize,
+    collision: C,
+    kernel: Kernel,
+) -> Result<Simulation<L, T, C>> {
+    let grid = Grid::cube(L::D, n)?;
+    let mut sim = Simulation::new(grid, collision).with_kernel(kernel);
+    let k = 2.0 * std::f64::consts::PI / n as f64;
+    sim.populations_mut().fill_equilibrium(|x, y, _| {
+        let (x, y) = (x as f64 * k, y as f64 * k);
+        (
+            T::one(),
+            [
+                T::c(-0.05 * x.cos() * y.sin()),
+                T::c(0.05 * x.sin() * y.cos()),
+                T::zero(),
+            ],
+        )
+    });
+    Ok(sim)
+}
+
+/// Default number of timed steps: about 2e8 updates, at least 10.
+pub fn default_steps(cells: usize) -> u64 {
+    (2e8 / cells as f64).clamp(10.0, 10_000.0) as u64
+}
+
+/// The kernel benchmark job.
+pub struct Bench {
+    /// Cells per axis.
+    pub n: usize,
+    /// Timed steps (after a short warm-up).
+    pub steps: u64,
+    /// Code path.
+    pub kernel: Kernel,
+}
+
+/// Raw outcome of a benchmark.
+pub struct BenchRun {
+    /// Interior cells.
+    pub cells: usize,
+    /// Seconds for the timed steps.
+    pub wall_seconds: f64,
+    /// Million lattice-node updates per second.
+    pub mlups: f64,
+    /// Bytes moved per update by the two-lattice scheme (read + write of Q populations).
+    pub bytes_per_update: usize,
+    /// Whether the final state is healthy.
+    pub stable: bool,
+}
+
+impl Job for Bench {
+    type Output = BenchRun;
+
+    fn run<L: Lattice, T: Real, C: Collision<L, T> + Clone>(
+        self,
+        collision: C,
+    ) -> Result<BenchRun> {
+        let mut sim = periodic_case::<L, T, C>(self.n, collision, self.kernel)?;
+        sim.run(3.min(self.steps));
+        let start = Instant::now();
+        sim.run(self.steps);
+        let wall = start.elapsed().as_secs_f64();
+        let cells = sim.grid().cells();
+        Ok(BenchRun {
+            cells,
+            wall_seconds: wall,
+            mlups: cells as f64 * self.steps as f64 / wall / 1e6,
+            bytes_per_update: 2 * L::Q * std::mem::size_of::<T>(),
+            stable: sim.health(lbm_core::health::DEFAULT_MACH_LIMIT).is_ok(),
+        })
+    }
+}
+
+/// The report of a benchmark run.
+pub fn report(run: &BenchRun, n: usize, steps: u64) -> Report {
+    let gbs = run.mlups * run.bytes_per_update as f64 / 1e3;
+    Report {
+        case: "bench".into(),
+        lattice: String::new(),
+        operator: String::new(),
+        precision: String::new(),
+        n,
+        steps,
+        wall_seconds: run.wall_seconds,
+        mlups: run.mlups,
+        stable: run.stable,
+        error: Default::default(),
+        reference: "none: throughput measurement".into(),
+        tolerance: Default::default(),
+        passed: run.stable,
+        kernel: String::new(),
+        simd_level: String::new(),
+        threads: 0,
+        details: json!({
+            "cells": run.cells,
+            "bytes_per_update": run.bytes_per_update,
+            "effective_bandwidth_gb_s": gbs,
+        }),
+    }
+}

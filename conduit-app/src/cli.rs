@@ -1,0 +1,249 @@
+//! Command-line interface of `conduit` (a public interface: options are added, never renamed).
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Parser, Subcommand};
+use lbm_core::{D2Q9, Lattice};
+
+use crate::bench::{self, Bench};
+use crate::dispatch::{
+    KernelArg, LatticeArg, OperatorArg, OperatorSpec, PrecisionArg, dispatch, lattice_name,
+};
+use crate::report::Report;
+use crate::validate::poiseuille::{self, Poiseuille};
+use crate::validate::taylor_green::{self, TaylorGreen};
+
+/// lbm-rs conduit: lattice Boltzmann validation cases, kernel benchmarks and the conduit case.
+#[derive(Debug, Parser)]
+#[command(name = "conduit", version, about)]
+pub struct Cli {
+    /// Worker threads (default: all cores).
+    #[arg(long, global = true, value_parser = clap::value_parser!(u32).range(1..=1024))]
+    pub threads: Option<u32>,
+    /// Print exactly one JSON object on the last stdout line.
+    #[arg(long, global = true)]
+    pub json: bool,
+    /// What to run.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run a validation case against its analytical or published reference.
+    #[command(subcommand)]
+    Validate(Case),
+    /// Run the bare stream-collide kernel on a periodic box and report MLUPS.
+    Bench(BenchArgs),
+}
+
+/// Validation cases.
+#[derive(Debug, Subcommand)]
+pub enum Case {
+    /// Decaying Taylor-Green vortex (relative L2 velocity error, observed order).
+    TaylorGreen(TaylorGreenArgs),
+    /// Body-force driven channel flow between halfway bounce-back walls.
+    Poiseuille(PoiseuilleArgs),
+}
+
+/// Options shared by the operator-level cases.
+#[derive(Debug, Args, Clone)]
+pub struct OperatorArgs {
+    /// Collision operator.
+    #[arg(long, value_enum, default_value = "bgk")]
+    pub operator: OperatorArg,
+    /// Floating-point precision.
+    #[arg(long, value_enum, default_value = "f64")]
+    pub precision: PrecisionArg,
+    /// TRT magic parameter Lambda.
+    #[arg(long, default_value_t = 3.0 / 16.0)]
+    pub magic: f64,
+    /// Kernel code path.
+    #[arg(long, value_enum, default_value = "simd")]
+    pub kernel: KernelArg,
+}
+
+/// `validate taylor-green` options.
+#[derive(Debug, Args)]
+pub struct TaylorGreenArgs {
+    /// Cells per side.
+    #[arg(long, default_value_t = 32)]
+    pub n: usize,
+    /// Lattice.
+    #[arg(long, value_enum, default_value = "d2q9")]
+    pub lattice: LatticeArg,
+    /// Relaxation time (> 0.5).
+    #[arg(long, default_value_t = 0.8)]
+    pub tau: f64,
+    /// Run N = 16, 32, 64, 128 and report the observed order.
+    #[arg(long)]
+    pub convergence: bool,
+    /// Operator options.
+    #[command(flatten)]
+    pub op: OperatorArgs,
+}
+
+/// `validate poiseuille` options.
+#[derive(Debug, Args)]
+pub struct PoiseuilleArgs {
+    /// Channel width in cells.
+    #[arg(long, default_value_t = 32)]
+    pub n: usize,
+    /// Relaxation time (> 0.5); default 1/2 + sqrt(3/16), where halfway bounce-back is exact.
+    #[arg(long)]
+    pub tau: Option<f64>,
+    /// Run widths 8, 16, 32, 64 and report the observed order.
+    #[arg(long)]
+    pub convergence: bool,
+    /// Operator options.
+    #[command(flatten)]
+    pub op: OperatorArgs,
+}
+
+/// `bench` options.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Cells per side (the box is N^2 or N^3).
+    #[arg(long, default_value_t = 1024)]
+    pub n: usize,
+    /// Lattice.
+    #[arg(long, value_enum, default_value = "d2q9")]
+    pub lattice: LatticeArg,
+    /// Relaxation time (> 0.5).
+    #[arg(long, default_value_t = 0.6)]
+    pub tau: f64,
+    /// Timed steps (default: about 2e8 updates).
+    #[arg(long)]
+    pub steps: Option<u64>,
+    /// Operator options.
+    #[command(flatten)]
+    pub op: OperatorArgs,
+}
+
+fn check_n(n: usize) -> Result<()> {
+    if n < 4 {
+        bail!("--n = {n} is out of range: the grid needs at least 4 cells per side");
+    }
+    Ok(())
+}
+
+fn spec(op: &OperatorArgs, tau: f64) -> Result<OperatorSpec> {
+    if !(tau > 0.5) || !tau.is_finite() {
+        bail!(
+            "--tau = {tau} is out of range: the relaxation time must be > 0.5 (viscosity nu = (tau - 1/2)/3 > 0)"
+        );
+    }
+    if !(op.magic > 0.0) || !op.magic.is_finite() {
+        bail!(
+            "--magic = {} is out of range: the TRT magic parameter must be > 0",
+            op.magic
+        );
+    }
+    Ok(OperatorSpec {
+        operator: op.operator,
+        tau,
+        magic: op.magic,
+    })
+}
+
+fn label(report: &mut Report, lattice: LatticeArg, op: &OperatorArgs) {
+    report.lattice = lattice_name(lattice).into();
+    report.operator = match op.operator {
+        OperatorArg::Bgk => "bgk",
+        OperatorArg::Trt => "trt",
+    }
+    .into();
+    report.precision = match op.precision {
+        PrecisionArg::F32 => "f32",
+        PrecisionArg::F64 => "f64",
+    }
+    .into();
+    report.kernel = lbm_core::Kernel::from(op.kernel).name().into();
+    report.simd_level = match op.kernel {
+        KernelArg::Simd => lbm_core::lane::simd_level_name().into(),
+        KernelArg::Scalar => "none".into(),
+    };
+    report.threads = rayon::current_num_threads();
+}
+
+/// Runs the parsed command (inside the thread pool the caller set up) and returns its report.
+pub fn execute(cli: &Cli) -> Result<Report> {
+    match &cli.command {
+        Command::Validate(Case::TaylorGreen(a)) => {
+            let sp = spec(&a.op, a.tau)?;
+            let ns: Vec<usize> = if a.convergence {
+                taylor_green::CONVERGENCE_NS.to_vec()
+            } else {
+                check_n(a.n)?;
+                vec![a.n]
+            };
+            let mut runs = Vec::new();
+            for &n in &ns {
+                let job = TaylorGreen {
+                    n,
+                    kernel: a.op.kernel.into(),
+                };
+                runs.push(dispatch(a.lattice, a.op.precision, sp, job)?);
+            }
+            let dim = if a.lattice == LatticeArg::D2q9 { 2 } else { 3 };
+            let mut report = taylor_green::report(&runs, a.convergence, |n| (n as f64).powi(dim));
+            label(&mut report, a.lattice, &a.op);
+            report.details["tau"] = a.tau.into();
+            report.judge();
+            Ok(report)
+        }
+        Command::Validate(Case::Poiseuille(a)) => {
+            let tau = a.tau.unwrap_or_else(poiseuille::exact_tau);
+            let sp = spec(&a.op, tau)?;
+            let ns: Vec<usize> = if a.convergence {
+                poiseuille::CONVERGENCE_NS.to_vec()
+            } else {
+                check_n(a.n)?;
+                vec![a.n]
+            };
+            let lambda = match a.op.operator {
+                OperatorArg::Bgk => (tau - 0.5).powi(2),
+                OperatorArg::Trt => a.op.magic,
+            };
+            let exact = (lambda - 3.0 / 16.0).abs() < 1e-12;
+            let mut runs = Vec::new();
+            for &n in &ns {
+                let job = Poiseuille {
+                    n,
+                    kernel: a.op.kernel.into(),
+                };
+                runs.push(dispatch(LatticeArg::D2q9, a.op.precision, sp, job)?);
+            }
+            let eps = match a.op.precision {
+                PrecisionArg::F32 => f32::EPSILON as f64,
+                PrecisionArg::F64 => f64::EPSILON,
+            };
+            let mut report = poiseuille::report(&runs, a.convergence, exact, eps);
+            label(&mut report, LatticeArg::D2q9, &a.op);
+            report.details["tau"] = tau.into();
+            report.details["lambda"] = lambda.into();
+            report.judge();
+            debug_assert_eq!(D2Q9::NAME, report.lattice);
+            Ok(report)
+        }
+        Command::Bench(a) => {
+            check_n(a.n)?;
+            let sp = spec(&a.op, a.tau)?;
+            let dim = if a.lattice == LatticeArg::D2q9 { 2 } else { 3 };
+            let cells = a.n.checked_pow(dim).context("--n too large")?;
+            let steps = a.steps.unwrap_or_else(|| bench::default_steps(cells));
+            if steps == 0 {
+                bail!("--steps = 0 is out of range: at least one step");
+            }
+            let job = Bench {
+                n: a.n,
+                steps,
+                kernel: a.op.kernel.into(),
+            };
+            let run = dispatch(a.lattice, a.op.precision, sp, job)?;
+            let mut report = bench::report(&run, a.n, steps);
+            label(&mut report, a.lattice, &a.op);
+            Ok(report)
+        }
+    }
+}

@@ -1,0 +1,21 @@
+//! # conduit-app
+//!
+//! The `conduit` command of lbm-rs: validation cases against analytical and published references,
+//! a kernel benchmark, and (to come) the paper's particle-laden conduit run from a scene file. The
+//! library part holds the cases so that tests and benchmarks call exactly what the command runs.
+//!
+//! ```
+//! use conduit_app::dispatch::{dispatch, LatticeArg, OperatorArg, OperatorSpec, PrecisionArg};
+//! use conduit_app::validate::taylor_green::TaylorGreen;
+//! let spec = OperatorSpec { operator: OperatorArg::Bgk, tau: 0.8, magic: 3.0 / 16.0 };
+//! let run = dispatch(LatticeArg::D2q9, PrecisionArg::F64, spec,
+//!     TaylorGreen { n: 16, kernel: lbm_core::Kernel::Simd })?;
+//! assert!(run.l2_velocity < 0.03); // 1.96e-2 expected at N = 16 (refdata)
+//! # Ok::<(), anyhow::Error>(())
+//! ```
+
+pub mod bench;
+pub mod cli;
+pub mod dispatch;
+pub mod report;
+pub mod validate;

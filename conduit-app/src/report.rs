@@ -1,0 +1,141 @@
+//! The result of a validation case or benchmark: one JSON object, or a short table.
+
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+
+/// What every `conduit` subcommand reports (the `--json` contract: keys are never renamed).
+#[derive(Clone, Debug, Serialize)]
+pub struct Report {
+    /// Case name, e.g. `"taylor-green"`.
+    pub case: String,
+    /// Lattice, e.g. `"d2q9"`.
+    pub lattice: String,
+    /// Collision operator, e.g. `"bgk"`.
+    pub operator: String,
+    /// Floating-point precision, `"f32"` or `"f64"`.
+    pub precision: String,
+    /// Resolution (cells along the characteristic length).
+    pub n: usize,
+    /// Time steps run (summed over all runs of a convergence study).
+    pub steps: u64,
+    /// Wall-clock seconds of the time stepping (setup and error evaluation excluded).
+    pub wall_seconds: f64,
+    /// Million lattice-node updates per second of the time stepping.
+    pub mlups: f64,
+    /// Whether the run stayed healthy (no NaN, positive density, Mach below the limit).
+    pub stable: bool,
+    /// Named error metrics, e.g. `l2_velocity`, `order`.
+    pub error: BTreeMap<String, f64>,
+    /// The reference the errors are measured against, cited.
+    pub reference: String,
+    /// Named tolerances, with the same keys as the metrics they bound.
+    pub tolerance: BTreeMap<String, f64>,
+    /// Whether every metric lies within its tolerance and the run was stable.
+    pub passed: bool,
+    /// Code path, `"scalar"` or `"simd"`.
+    pub kernel: String,
+    /// Instruction set the SIMD path dispatched to on this machine (e.g. `"avx512"`).
+    pub simd_level: String,
+    /// Worker threads.
+    pub threads: usize,
+    /// Case-specific details (per-resolution tables, health failure, parameters).
+    pub details: serde_json::Value,
+}
+
+impl Report {
+    /// Sets `passed` from the tolerances: every tolerance key must name a metric that satisfies
+    /// it. A key ending in `_min` is a lower bound on the metric without the suffix, `_max` an upper
+    /// bound; any other key is an upper bound on the absolute value of the metric of the same name.
+    pub fn judge(&mut self) {
+        let within = |key: &str, bound: f64| -> bool {
+            if let Some(metric) = key.strip_suffix("_min") {
+                self.error.get(metric).is_some_and(|v| *v >= bound)
+            } else if let Some(metric) = key.strip_suffix("_max") {
+                self.error.get(metric).is_some_and(|v| *v <= bound)
+            } else {
+                self.error.get(key).is_some_and(|v| v.abs() <= bound)
+            }
+        };
+        self.passed = self.stable && self.tolerance.iter().all(|(k, b)| within(k, *b));
+    }
+
+    /// A short human-readable table.
+    pub fn table(&self) -> String {
+        let mut s = String::new();
+        s.push_str(&format!(
+            "case {}  lattice {}  operator {}  precision {}  n {}  kernel {} ({})  threads {}\n",
+            self.case,
+            self.lattice,
+            self.operator,
+            self.precision,
+            self.n,
+            self.kernel,
+            self.simd_level,
+            self.threads
+        ));
+        s.push_str(&format!(
+            "steps {}  wall {:.3} s  {:.1} MLUPS  stable {}\n",
+            self.steps, self.wall_seconds, self.mlups, self.stable
+        ));
+        if !self.error.is_empty() {
+            s.push_str(&format!(
+                "{:<28} {:>14}  {:>14}\n",
+                "metric", "value", "tolerance"
+            ));
+            for (k, v) in &self.error {
+                let tol = self
+                    .tolerance
+                    .get(k)
+                    .map(|t| format!("<= {t:.3e}"))
+                    .or_else(|| {
+                        let lo = self.tolerance.get(&format!("{k}_min"));
+                        let hi = self.tolerance.get(&format!("{k}_max"));
+                        match (lo, hi) {
+                            (Some(lo), Some(hi)) => Some(format!("[{lo}, {hi}]")),
+                            (Some(lo), None) => Some(format!(">= {lo}")),
+                            (None, Some(hi)) => Some(format!("<= {hi}")),
+                            _ => None,
+                        }
+                    })
+                    .unwrap_or_default();
+                s.push_str(&format!("{k:<28} {v:>14.6e}  {tol:>14}\n"));
+            }
+        }
+        if let Some(rows) = self.details.get("runs").and_then(|r| r.as_array()) {
+            s.push_str("per resolution:\n");
+            for row in rows {
+                s.push_str(&format!("  {row}\n"));
+            }
+        }
+        if let Some(h) = self.details.get("health_failure") {
+            s.push_str(&format!("health: {h}\n"));
+        }
+        s.push_str(&format!("reference: {}\n", self.reference));
+        s.push_str(&format!("passed {}\n", self.passed));
+        s
+    }
+}
+
+/// Least-squares slope of log(error) against log(n), negated: the observed order of convergence.
+pub fn observed_order(ns: &[usize], errors: &[f64]) -> f64 {
+    let xs: Vec<f64> = ns.iter().map(|&n| (n as f64).ln()).collect();
+    let ys: Vec<f64> = errors.iter().map(|e| e.ln()).collect();
+    let m = xs.len() as f64;
+    let (mx, my) = (xs.iter().sum::<f64>() / m, ys.iter().sum::<f64>() / m);
+    let sxy: f64 = xs.iter().zip(&ys).map(|(x, y)| (x - mx) * (y - my)).sum();
+    let sxx: f64 = xs.iter().map(|x| (x - mx) * (x - mx)).sum();
+    -sxy / sxx
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn order_of_exact_power_law() {
+        let ns = [16, 32, 64];
+        let errs: Vec<f64> = ns.iter().map(|&n| 3.0 * (n as f64).powf(-2.0)).collect();
+        assert!((observed_order(&ns, &errs) - 2.0).abs() < 1e-12);
+    }
+}

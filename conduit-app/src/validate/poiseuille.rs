@@ -1,0 +1,209 @@
+//! Body-force driven Poiseuille flow between halfway bounce-back walls.
+//!
+//! Channel of width H = n cells, periodic along x, walls halfway between the last fluid node and
+//! the halo: u(y) = F / (2 rho nu) y (H - y) with y = j + 1/2 at node j. With halfway bounce-back
+//! the numerical profile carries a uniform slip (F / nu) (16 Lambda - 3) / 24 (Lambda =
+//! (tau - 1/2)^2 for BGK, the magic parameter for TRT), so the error is second order and vanishes
+//! at Lambda = 3/16, i.e. tau = 1/2 + sqrt(3/16) for BGK (Ginzburg & d'Humieres 2003; He et al.
+//! 1997; refdata/lbm_analytical_and_accuracy.csv).
+
+use anyhow::Result;
+use lbm_boundaries::{DomainWalls, Face};
+use lbm_core::{Collision, Grid, Kernel, Lattice, Real, Simulation, UniformForce};
+use serde_json::json;
+
+use super::{failure_json, run_checked};
+use crate::dispatch::Job;
+use crate::report::{Report, observed_order};
+
+/// Reference cited in the reports.
+pub const REFERENCE: &str = "analytical Poiseuille profile u = F y (H - y) / (2 rho nu); halfway bounce-back exact at Lambda = 3/16 (Ginzburg & d'Humieres 2003; He, Zou, Luo & Dembo 1997, J. Stat. Phys. 87:115; refdata/lbm_analytical_and_accuracy.csv)";
+
+/// The relaxation time at which BGK with halfway bounce-back is exact: 1/2 + sqrt(3/16).
+pub fn exact_tau() -> f64 {
+    0.5 + (3.0f64 / 16.0).sqrt()
+}
+
+/// Resolutions of `--convergence`.
+pub const CONVERGENCE_NS: [usize; 4] = [8, 16, 32, 64];
+
+/// Centreline velocity of the runs.
+pub const U_MAX: f64 = 0.01;
+
+/// Cells along the periodic direction (a few SIMD blocks, so both code paths are exercised).
+pub const NX: usize = 16;
+
+/// Result of one Poiseuille run.
+#[derive(Clone, Debug)]
+pub struct PoiseuilleRun {
+    /// Channel width in cells.
+    pub n: usize,
+    /// Steps to the steady state.
+    pub steps: u64,
+    /// Stepping time.
+    pub wall_seconds: f64,
+    /// Relative L2 error of the steady profile.
+    pub l2_velocity: f64,
+    /// Last relative change per 100 steps (the steady-state residual).
+    pub residual: f64,
+    /// Health failure, if any.
+    pub failure: Option<serde_json::Value>,
+}
+
+/// Steady-state criterion: relative L2 change of the profile over 100 steps.
+pub fn steady_tolerance<T: Real>() -> f64 {
+    (1e3 * T::EPSILON_F64).max(1e-13)
+}
+
+/// One Poiseuille run with channel width `n`.
+pub struct Poiseuille {
+    /// Channel width in cells.
+    pub n: usize,
+    /// Code path.
+    pub kernel: Kernel,
+}
+
+impl Job for Poiseuille {
+    type Output = PoiseuilleRun;
+
+    fn run<L: Lattice, T: Real, C: Collision<L, T> + Clone>(
+        self,
+        collision: C,
+    ) -> Result<PoiseuilleRun> {
+        anyhow::ensure!(L::D == 2, "the Poiseuille case runs on d2q9");
+        let h = self.n;
+        let tau = collision.relaxation_time().f64();
+        let nu = (tau - 0.5) / 3.0;
+        let force = 8.0 * nu * U_MAX / (h * h) as f64;
+        let walls = DomainWalls::periodic()
+            .with_wall(Face::YMin, [T::zero(); 3])
+            .with_wall(Face::YMax, [T::zero(); 3]);
+        let mut sim = Simulation::new(Grid::new_2d(NX, h)?, collision)
+            .with_force(UniformForce([T::c(force), T::zero(), T::zero()]))
+            .with_halo(walls)
+            .with_kernel(self.kernel);
+        let profile = |sim: &Simulation<L, T, C, UniformForce<T>, DomainWalls<T>>| -> Vec<f64> {
+            (0..h)
+                .map(|y| sim.macroscopic(NX / 2, y, 0).1[0].f64())
+                .collect()
+        };
+        let analytic: Vec<f64> = (0..h)
+            .map(|j| {
+                let y = j as f64 + 0.5;
+                force / (2.0 * nu) * y * (h as f64 - y)
+            })
+            .collect();
+        // Slowest mode decays like exp(-nu (pi/H)^2 t): allow 60 e-foldings.
+        let max_steps =
+            ((60.0 * (h * h) as f64 / (nu * std::f64::consts::PI.powi(2))) as u64).max(1000);
+        let tol = steady_tolerance::<T>();
+        let (mut steps, mut wall, mut residual) = (0u64, 0.0, f64::INFINITY);
+        let mut failure = None;
+        let mut previous = profile(&sim);
+        while steps < max_steps {
+            let timed = run_checked(&mut sim, 100);
+            steps += timed.steps;
+            wall += timed.wall_seconds;
+            if let Some(e) = timed.failure {
+                failure = Some(failure_json(&e));
+                break;
+            }
+            let current = profile(&sim);
+            let change: f64 = current
+                .iter()
+                .zip(&previous)
+                .map(|(a, b)| (a - b).powi(2))
+                .sum();
+            let norm: f64 = current.iter().map(|a| a * a).sum();
+            residual = (change / norm.max(1e-300)).sqrt();
+            previous = current;
+            if residual < tol {
+                break;
+            }
+        }
+        let num: f64 = previous
+            .iter()
+            .zip(&analytic)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum();
+        let den: f64 = analytic.iter().map(|b| b * b).sum();
+        Ok(PoiseuilleRun {
+            n: h,
+            steps,
+            wall_seconds: wall,
+            l2_velocity: if failure.is_some() {
+                f64::NAN
+            } else {
+                (num / den).sqrt()
+            },
+            residual,
+            failure,
+        })
+    }
+}
+
+/// Builds the report of one run or of a convergence series. `exact` says whether the run sits at
+/// Lambda = 3/16, where the profile must match to round-off.
+pub fn report(
+    runs: &[PoiseuilleRun],
+    convergence: bool,
+    exact: bool,
+    precision_eps: f64,
+) -> Report {
+    let stable = runs.iter().all(|r| r.failure.is_none());
+    let steps: u64 = runs.iter().map(|r| r.steps).sum();
+    let wall: f64 = runs.iter().map(|r| r.wall_seconds).sum();
+    let updates: f64 = runs
+        .iter()
+        .map(|r| (NX * r.n) as f64 * r.steps as f64)
+        .sum();
+    let last = runs.last().expect("at least one run");
+    let mut error = std::collections::BTreeMap::new();
+    let mut tolerance = std::collections::BTreeMap::new();
+    error.insert("l2_velocity".into(), last.l2_velocity);
+    error.insert("steady_residual".into(), last.residual);
+    if exact {
+        // Exact scheme: only round-off and the steady-state residual remain.
+        tolerance.insert("l2_velocity".into(), (1e4 * precision_eps).max(1e-10));
+    }
+    if convergence && !exact {
+        let ns: Vec<usize> = runs.iter().map(|r| r.n).collect();
+        let errs: Vec<f64> = runs.iter().map(|r| r.l2_velocity).collect();
+        error.insert("order".into(), observed_order(&ns, &errs));
+        tolerance.insert("order_min".into(), 1.9);
+        tolerance.insert("order_max".into(), 2.1);
+    }
+    let rows: Vec<serde_json::Value> = runs
+        .iter()
+        .map(|r| {
+            json!({
+                "n": r.n, "steps": r.steps, "wall_seconds": r.wall_seconds,
+                "l2_velocity": r.l2_velocity, "steady_residual": r.residual,
+                "health_failure": r.failure,
+            })
+        })
+        .collect();
+    let mut details = json!({ "runs": rows, "nx": NX, "u_max": U_MAX, "exact_tau": exact_tau() });
+    if let Some(f) = runs.iter().find_map(|r| r.failure.clone()) {
+        details["health_failure"] = f;
+    }
+    Report {
+        case: "poiseuille".into(),
+        lattice: "d2q9".into(),
+        operator: String::new(),
+        precision: String::new(),
+        n: last.n,
+        steps,
+        wall_seconds: wall,
+        mlups: updates / wall.max(1e-12) / 1e6,
+        stable,
+        error,
+        reference: REFERENCE.into(),
+        tolerance,
+        passed: false,
+        kernel: String::new(),
+        simd_level: String::new(),
+        threads: 0,
+        details,
+    }
+}

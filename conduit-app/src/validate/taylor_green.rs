@@ -1,0 +1,183 @@
+//! Decaying Taylor-Green vortex against its analytical solution.
+//!
+//! u = -U0 cos(kx) sin(ky) exp(-2 nu k^2 t), v = U0 sin(kx) cos(ky) exp(-2 nu k^2 t),
+//! p = p0 - rho U0^2 / 4 (cos 2kx + cos 2ky) exp(-4 nu k^2 t) (Taylor & Green 1937; see
+//! `shared/refdata/lbm_analytical_and_accuracy.csv`). Diffusive scaling: U0 = 0.04 * 32 / N at fixed
+//! tau, so the physical time t = 1 / (2 nu k^2) (one e-folding of the velocity) takes N^2 / (8 pi^2 nu)
+//! steps and the error falls as N^-2. On 3D lattices the vortex lies in the x-y plane of an N^3
+//! periodic box (uniform in z), which the 3D equations admit unchanged.
+
+use anyhow::Result;
+use lbm_core::{Collision, Grid, Kernel, Lattice, Real, Simulation};
+use serde_json::json;
+
+use super::{failure_json, run_checked};
+use crate::dispatch::Job;
+use crate::report::{Report, observed_order};
+
+/// Reference cited in the reports.
+pub const REFERENCE: &str = "analytical decaying Taylor-Green vortex (Taylor & Green 1937), u ~ exp(-2 nu k^2 t); expected second-order convergence in diffusive scaling (refdata/lbm_analytical_and_accuracy.csv)";
+
+/// Resolutions of `--convergence`.
+pub const CONVERGENCE_NS: [usize; 4] = [16, 32, 64, 128];
+
+/// Result of one Taylor-Green run.
+#[derive(Clone, Debug)]
+pub struct TgRun {
+    /// Resolution.
+    pub n: usize,
+    /// Steps run.
+    pub steps: u64,
+    /// Stepping time.
+    pub wall_seconds: f64,
+    /// Relative L2 velocity error at the final time.
+    pub l2_velocity: f64,
+    /// Measured decay rate of the velocity amplitude divided by 2 nu k^2.
+    pub decay_rate_ratio: f64,
+    /// Health failure, if the run diverged.
+    pub failure: Option<serde_json::Value>,
+}
+
+/// One Taylor-Green run at resolution `n`.
+pub struct TaylorGreen {
+    /// Resolution.
+    pub n: usize,
+    /// Code path.
+    pub kernel: Kernel,
+}
+
+impl Job for TaylorGreen {
+    type Output = TgRun;
+
+    fn run<L: Lattice, T: Real, C: Collision<L, T> + Clone>(self, collision: C) -> Result<TgRun> {
+        let n = self.n;
+        let tau = collision.relaxation_time().f64();
+        let nu = (tau - 0.5) / 3.0;
+        let k = 2.0 * std::f64::consts::PI / n as f64;
+        let u0 = 0.04 * 32.0 / n as f64;
+        let grid = Grid::cube(L::D, n)?;
+        let mut sim = Simulation::new(grid, collision).with_kernel(self.kernel);
+        let analytic = |x: usize, y: usize, t: f64| {
+            let (x, y) = (x as f64 * k, y as f64 * k);
+            let decay = (-2.0 * nu * k * k * t).exp();
+            let rho =
+                1.0 - 3.0 * u0 * u0 / 4.0 * ((2.0 * x).cos() + (2.0 * y).cos()) * decay * decay;
+            (
+                rho,
+                [
+                    -u0 * x.cos() * y.sin() * decay,
+                    u0 * x.sin() * y.cos() * decay,
+                ],
+            )
+        };
+        sim.populations_mut().fill_equilibrium(|x, y, _| {
+            let (rho, [u, v]) = analytic(x, y, 0.0);
+            (T::c(rho), [T::c(u), T::c(v), T::zero()])
+        });
+        let energy = |sim: &Simulation<L, T, C>| -> f64 {
+            let g = *sim.grid();
+            let mut e = 0.0;
+            for z in 0..g.nz() {
+                for y in 0..g.ny() {
+                    for x in 0..g.nx() {
+                        let (_, u) = sim.macroscopic(x, y, z);
+                        e += u.iter().map(|c| c.f64() * c.f64()).sum::<f64>();
+                    }
+                }
+            }
+            e
+        };
+        let e0 = energy(&sim);
+        let steps = (1.0 / (2.0 * nu * k * k)).round() as u64;
+        let timed = run_checked(&mut sim, steps);
+        let t = timed.steps as f64;
+        let g = *sim.grid();
+        let (mut num, mut den) = (0.0, 0.0);
+        for z in 0..g.nz() {
+            for y in 0..g.ny() {
+                for x in 0..g.nx() {
+                    let (_, u) = sim.macroscopic(x, y, z);
+                    let (_, ua) = analytic(x, y, t);
+                    let ua = [ua[0], ua[1], 0.0];
+                    for a in 0..3 {
+                        num += (u[a].f64() - ua[a]).powi(2);
+                        den += ua[a] * ua[a];
+                    }
+                }
+            }
+        }
+        let e1 = energy(&sim);
+        // Amplitude decays at half the energy's rate.
+        let measured_rate = -(e1 / e0).ln() / (2.0 * t);
+        Ok(TgRun {
+            n,
+            steps: timed.steps,
+            wall_seconds: timed.wall_seconds,
+            l2_velocity: if timed.failure.is_some() {
+                f64::NAN
+            } else {
+                (num / den).sqrt()
+            },
+            decay_rate_ratio: measured_rate / (2.0 * nu * k * k),
+            failure: timed.failure.as_ref().map(failure_json),
+        })
+    }
+}
+
+/// Builds the report of one run or of a convergence series.
+pub fn report(runs: &[TgRun], convergence: bool, dim_cells: impl Fn(usize) -> f64) -> Report {
+    let stable = runs.iter().all(|r| r.failure.is_none());
+    let steps: u64 = runs.iter().map(|r| r.steps).sum();
+    let wall: f64 = runs.iter().map(|r| r.wall_seconds).sum();
+    let updates: f64 = runs.iter().map(|r| dim_cells(r.n) * r.steps as f64).sum();
+    let last = runs.last().expect("at least one run");
+    let mut error = std::collections::BTreeMap::new();
+    let mut tolerance = std::collections::BTreeMap::new();
+    error.insert("l2_velocity".into(), last.l2_velocity);
+    error.insert(
+        "decay_rate_error".into(),
+        (last.decay_rate_ratio - 1.0).abs(),
+    );
+    if convergence {
+        let ns: Vec<usize> = runs.iter().map(|r| r.n).collect();
+        let errs: Vec<f64> = runs.iter().map(|r| r.l2_velocity).collect();
+        error.insert("order".into(), observed_order(&ns, &errs));
+        tolerance.insert("order_min".into(), 1.9);
+        tolerance.insert("order_max".into(), 2.1);
+    } else {
+        tolerance.insert("decay_rate_error".into(), 0.02);
+    }
+    let rows: Vec<serde_json::Value> = runs
+        .iter()
+        .map(|r| {
+            json!({
+                "n": r.n, "steps": r.steps, "wall_seconds": r.wall_seconds,
+                "l2_velocity": r.l2_velocity, "decay_rate_ratio": r.decay_rate_ratio,
+                "health_failure": r.failure,
+            })
+        })
+        .collect();
+    let mut details = json!({ "runs": rows });
+    if let Some(f) = runs.iter().find_map(|r| r.failure.clone()) {
+        details["health_failure"] = f;
+    }
+    Report {
+        case: "taylor-green".into(),
+        lattice: String::new(),
+        operator: String::new(),
+        precision: String::new(),
+        n: last.n,
+        steps,
+        wall_seconds: wall,
+        mlups: updates / wall.max(1e-12) / 1e6,
+        stable,
+        error,
+        reference: REFERENCE.into(),
+        tolerance,
+        passed: false,
+        kernel: String::new(),
+        simd_level: String::new(),
+        threads: 0,
+        details,
+    }
+}
