@@ -1,0 +1,89 @@
+//! The `conduit` command: JSON contract and clear errors for bad input.
+
+use std::process::Command;
+
+fn conduit(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_conduit"))
+        .args(args)
+        .output()
+        .expect("conduit runs")
+}
+
+#[test]
+fn json_report_has_the_contract_keys() {
+    let out = conduit(&["validate", "taylor-green", "--n", "16", "--json"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    let last = stdout.lines().last().unwrap();
+    let v: serde_json::Value = serde_json::from_str(last).unwrap();
+    for key in [
+        "case",
+        "lattice",
+        "operator",
+        "precision",
+        "n",
+        "steps",
+        "wall_seconds",
+        "mlups",
+        "stable",
+        "error",
+        "reference",
+        "tolerance",
+        "passed",
+    ] {
+        assert!(v.get(key).is_some(), "missing key {key} in {last}");
+    }
+    assert_eq!(v["case"], "taylor-green");
+    assert_eq!(v["n"], 16);
+    assert!(v["error"]["l2_velocity"].as_f64().unwrap() < 0.03);
+    assert_eq!(v["passed"], true);
+}
+
+#[test]
+fn bench_reports_mlups() {
+    let out = conduit(&[
+        "bench",
+        "--n",
+        "32",
+        "--steps",
+        "5",
+        "--threads",
+        "1",
+        "--json",
+    ]);
+    assert!(out.status.success());
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    let v: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
+    assert_eq!(v["case"], "bench");
+    assert_eq!(v["threads"], 1);
+    assert!(v["mlups"].as_f64().unwrap() > 0.0);
+}
+
+fn rejects(args: &[&str], needle: &str) {
+    let out = conduit(args);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+    assert!(!stderr.contains("panicked"), "{args:?} panicked: {stderr}");
+    assert!(
+        stderr.contains(needle),
+        "{args:?}: {stderr} lacks {needle:?}"
+    );
+}
+
+#[test]
+fn bad_input_exits_nonzero_with_a_clear_message() {
+    rejects(&["validate", "taylor-green", "--lattice", "d2q7"], "d2q7");
+    rejects(
+        &["validate", "taylor-green", "--tau", "0.5"],
+        "must be > 0.5",
+    );
+    rejects(&["validate", "poiseuille", "--tau", "0.3"], "must be > 0.5");
+    rejects(&["validate", "taylor-green", "--n", "3"], "at least 4");
+    rejects(&["bench", "--n", "2"], "at least 4");
+    rejects(&["bench", "--threads", "0"], "threads");
+    rejects(&["validate", "taylor-green", "--operator", "mrt"], "mrt");
+}
