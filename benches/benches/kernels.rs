@@ -1,1 +1,74 @@
-fn main() {}
+//! Criterion benchmarks of the fused stream-collide step (throughput in lattice-node updates).
+//!
+//! `cargo bench -p benches --bench kernels` ; filter e.g. `-- d2q9/bgk/f64`.
+//! Reported "elements per second" are lattice-node updates: Melem/s = MLUPS. All kernel variants
+//! run on one thread (a dedicated rayon pool) so that they compare like with like; the `threads`
+//! group measures the parallel speed-up.
+
+use benches::periodic_case;
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use lbm_core::{Bgk, Collision, D2Q9, D3Q19, Kernel, Lattice, Real, Trt};
+use std::time::Duration;
+
+fn pool(threads: usize) -> rayon::ThreadPool {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("thread pool")
+}
+
+fn bench_step<L: Lattice, T: Real, C: Collision<L, T> + Clone>(
+    c: &mut Criterion,
+    group_name: &str,
+    collision: C,
+    sizes: &[usize],
+    threads: usize,
+) {
+    let pool = pool(threads);
+    let mut group = c.benchmark_group(group_name);
+    for &n in sizes {
+        let cells = n.pow(L::D as u32) as u64;
+        group.throughput(Throughput::Elements(cells));
+        if cells > 1 << 20 {
+            group.sample_size(10);
+            group.measurement_time(Duration::from_secs(4));
+        } else {
+            group.sample_size(30);
+            group.measurement_time(Duration::from_secs(2));
+        }
+        for kernel in [Kernel::Scalar, Kernel::Simd] {
+            let mut sim = periodic_case::<L, T, C>(n, collision.clone(), kernel);
+            group.bench_with_input(BenchmarkId::new(kernel.name(), n), &n, |b, _| {
+                pool.install(|| b.iter(|| sim.step()))
+            });
+        }
+    }
+    group.finish();
+}
+
+fn kernels(c: &mut Criterion) {
+    let sizes = [128, 2048];
+    bench_step::<D2Q9, f64, _>(c, "d2q9/bgk/f64", Bgk::new(0.6).unwrap(), &sizes, 1);
+    bench_step::<D2Q9, f32, _>(c, "d2q9/bgk/f32", Bgk::new(0.6).unwrap(), &sizes, 1);
+    bench_step::<D2Q9, f64, _>(c, "d2q9/trt/f64", Trt::new(0.6).unwrap(), &sizes, 1);
+    bench_step::<D2Q9, f32, _>(c, "d2q9/trt/f32", Trt::new(0.6).unwrap(), &sizes, 1);
+    bench_step::<D3Q19, f32, _>(c, "d3q19/bgk/f32", Bgk::new(0.6).unwrap(), &[32, 128], 1);
+}
+
+fn threads(c: &mut Criterion) {
+    let mut group = c.benchmark_group("threads/d2q9/bgk/f64/2048");
+    group.throughput(Throughput::Elements(2048 * 2048));
+    group.sample_size(10);
+    group.measurement_time(Duration::from_secs(4));
+    for threads in [1, 2] {
+        let pool = pool(threads);
+        let mut sim = periodic_case::<D2Q9, f64, _>(2048, Bgk::new(0.6).unwrap(), Kernel::Simd);
+        group.bench_with_input(BenchmarkId::from_parameter(threads), &threads, |b, _| {
+            pool.install(|| b.iter(|| sim.step()))
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, kernels, threads);
+criterion_main!(benches);

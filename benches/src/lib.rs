@@ -1,8 +1,8 @@
 //! # benches
 //!
 //! Criterion benchmarks of the lbm-rs kernels (`cargo bench -p benches`). This library part holds
-//! the shared setup: a periodic grid initialised with a smooth non-trivial flow, so that the
-//! collision does real work.
+//! the shared setup: a periodic grid initialised with a smooth vortex flow, so that the collision
+//! does real work.
 //!
 //! ```
 //! use lbm_core::{Bgk, D2Q9, Kernel};
@@ -12,27 +12,13 @@
 //! # Ok::<(), lbm_core::LbmError>(())
 //! ```
 
-use lbm_core::{Collision, Grid, Kernel, Lattice, Real, Simulation};
+use lbm_core::{Collision, Kernel, Lattice, Real, Simulation};
 
-/// A periodic `n`^D grid with a Taylor-Green-like flow, ready to step.
+/// A periodic `n`^D grid with a Taylor-Green-like flow, ready to step (the `conduit bench` case).
 pub fn periodic_case<L: Lattice, T: Real, C: Collision<L, T>>(
     n: usize,
     collision: C,
     kernel: Kernel,
 ) -> Simulation<L, T, C> {
-    let grid = Grid::cube(L::D, n).expect("n >= 1");
-    let mut sim = Simulation::new(grid, collision).with_kernel(kernel);
-    let k = 2.0 * std::f64::consts::PI / n as f64;
-    sim.populations_mut().fill_equilibrium(|x, y, _| {
-        let (x, y) = (x as f64 * k, y as f64 * k);
-        (
-            T::one(),
-            [
-                T::c(-0.05 * x.cos() * y.sin()),
-                T::c(0.05 * x.sin() * y.cos()),
-                T::zero(),
-            ],
-        )
-    });
-    sim
+    conduit_app::bench::periodic_case(n, collision, kernel).expect("n >= 1")
 }

@@ -128,12 +128,12 @@ fn check_n(n: usize) -> Result<()> {
 }
 
 fn spec(op: &OperatorArgs, tau: f64) -> Result<OperatorSpec> {
-    if !(tau > 0.5) || !tau.is_finite() {
+    if tau <= 0.5 || !tau.is_finite() {
         bail!(
             "--tau = {tau} is out of range: the relaxation time must be > 0.5 (viscosity nu = (tau - 1/2)/3 > 0)"
         );
     }
-    if !(op.magic > 0.0) || !op.magic.is_finite() {
+    if op.magic <= 0.0 || !op.magic.is_finite() {
         bail!(
             "--magic = {} is out of range: the TRT magic parameter must be > 0",
             op.magic

@@ -34,7 +34,7 @@ impl Face {
     }
     /// +1 if the fluid lies in the +axis direction from this face.
     fn inward(self) -> i32 {
-        if self.slot() % 2 == 0 { 1 } else { -1 }
+        if self.slot().is_multiple_of(2) { 1 } else { -1 }
     }
 }
 

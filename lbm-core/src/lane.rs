@@ -245,7 +245,7 @@ pub fn simd_level_name() -> &'static str {
 pub fn lane_sum<V: Lane>(v: V) -> V::Scalar {
     let mut s = v.lane(0);
     for i in 1..V::LANES {
-        s = s + v.lane(i);
+        s += v.lane(i);
     }
     s
 }

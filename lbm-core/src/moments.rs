@@ -95,7 +95,7 @@ pub fn momentum_flux<L: Lattice, T: Real>(f: &L::Pops<T>) -> [[T; 3]; 3] {
     for i in 0..L::Q {
         for a in 0..3 {
             for b in 0..3 {
-                pi[a][b] = pi[a][b] + f[i] * T::c((L::C[i][a] * L::C[i][b]) as f64);
+                pi[a][b] += f[i] * T::c((L::C[i][a] * L::C[i][b]) as f64);
             }
         }
     }

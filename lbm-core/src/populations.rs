@@ -8,11 +8,27 @@ use crate::moments;
 use crate::real::Real;
 
 /// The populations f_i of every cell of a grid, halo included, in line layout (see [`crate::grid`]).
-#[derive(Clone, Debug)]
+#[derive(Debug)]
 pub struct Populations<L: Lattice, T: Real> {
     grid: Grid,
-    data: Vec<T>,
+    /// Backing store; the lattice starts at `offset`, which is 64-byte aligned.
+    buffer: Vec<T>,
+    offset: usize,
+    len: usize,
+    /// Distance between consecutive population rows (a multiple of the 64-byte block).
+    row_stride: usize,
     _lattice: PhantomData<L>,
+}
+
+/// Bytes of the alignment block: one AVX-512 vector, one cache line.
+const ALIGN_BYTES: usize = 64;
+
+impl<L: Lattice, T: Real> Clone for Populations<L, T> {
+    fn clone(&self) -> Self {
+        let mut copy = Self::new(self.grid);
+        copy.data_mut().copy_from_slice(self.data());
+        copy
+    }
 }
 
 impl<L: Lattice, T: Real> Populations<L, T> {
@@ -25,11 +41,41 @@ impl<L: Lattice, T: Real> Populations<L, T> {
             L::NAME,
             L::D
         );
+        // Row layout: [padding | left halo | nx interior cells | right halo | padding], with the
+        // first interior cell on a 64-byte boundary so full SIMD blocks load and store aligned.
+        let block = (ALIGN_BYTES / core::mem::size_of::<T>()).max(1);
+        let row_stride = (block + grid.nx() + 1).next_multiple_of(block);
+        let len = grid.lines() * L::Q * row_stride;
+        let buffer = vec![T::zero(); len + block];
+        let misalignment = (buffer.as_ptr() as usize / core::mem::size_of::<T>()) % block;
+        let offset = (block - misalignment) % block;
+        advise_huge_pages(&buffer);
         Self {
             grid,
-            data: vec![T::zero(); grid.lines() * L::Q * grid.nx_total()],
+            buffer,
+            offset,
+            len,
+            row_stride,
             _lattice: PhantomData,
         }
+    }
+
+    /// Index in a row of the halo coordinate `xt = 0` (the left halo cell).
+    #[inline]
+    fn row_start(&self) -> usize {
+        (ALIGN_BYTES / core::mem::size_of::<T>()).max(1) - 1
+    }
+
+    /// Distance between consecutive population rows.
+    #[inline]
+    pub fn row_stride(&self) -> usize {
+        self.row_stride
+    }
+
+    /// Offset within a row of interior cell x = 0 (64-byte aligned).
+    #[inline]
+    pub fn interior_start(&self) -> usize {
+        self.row_start() + 1
     }
 
     /// The grid these populations live on.
@@ -37,39 +83,40 @@ impl<L: Lattice, T: Real> Populations<L, T> {
         &self.grid
     }
 
-    /// Length of one line: `Q` rows of `nx + 2` cells.
+    /// Length of one line: `Q` padded rows.
     #[inline]
     pub fn line_len(&self) -> usize {
-        L::Q * self.grid.nx_total()
+        L::Q * self.row_stride
     }
 
-    /// Flat index of population `i` at halo coordinate `xt` on line `r`.
+    /// Index in [`Self::data`] of population `i` at halo coordinate `xt` (0 = left halo,
+    /// 1..=nx interior, nx + 1 right halo) on line `r`.
     #[inline]
     pub fn index(&self, i: usize, xt: usize, r: usize) -> usize {
-        (r * L::Q + i) * self.grid.nx_total() + xt
+        (r * L::Q + i) * self.row_stride + self.row_start() + xt
     }
 
-    /// All values, in line layout.
+    /// All values, in line layout (padding included).
     pub fn data(&self) -> &[T] {
-        &self.data
+        &self.buffer[self.offset..self.offset + self.len]
     }
 
-    /// All values, mutable, in line layout.
+    /// All values, mutable, in line layout (padding included).
     pub fn data_mut(&mut self) -> &mut [T] {
-        &mut self.data
+        &mut self.buffer[self.offset..self.offset + self.len]
     }
 
     /// Population `i` of interior cell `(x, y, z)`.
     #[inline]
     pub fn get(&self, i: usize, x: usize, y: usize, z: usize) -> T {
-        self.data[self.index(i, x + 1, self.grid.line(y, z))]
+        self.data()[self.index(i, x + 1, self.grid.line(y, z))]
     }
 
     /// Sets population `i` of interior cell `(x, y, z)`.
     #[inline]
     pub fn set(&mut self, i: usize, x: usize, y: usize, z: usize, value: T) {
         let k = self.index(i, x + 1, self.grid.line(y, z));
-        self.data[k] = value;
+        self.data_mut()[k] = value;
     }
 
     /// All populations of interior cell `(x, y, z)`.
@@ -116,11 +163,12 @@ impl<L: Lattice, T: Real> Populations<L, T> {
 
     /// Copies interior edge cells into the x halo of every line (periodic in x).
     pub fn wrap_x(&mut self) {
-        let nxt = self.grid.nx_total();
+        let stride = self.row_stride;
+        let start = self.row_start();
         let nx = self.grid.nx();
-        for row in self.data.chunks_exact_mut(nxt) {
-            row[0] = row[nx];
-            row[nx + 1] = row[1];
+        for row in self.data_mut().chunks_exact_mut(stride) {
+            row[start] = row[start + nx];
+            row[start + nx + 1] = row[start + 1];
         }
     }
 
@@ -131,14 +179,11 @@ impl<L: Lattice, T: Real> Populations<L, T> {
         for zt in 0..g.nz_total() {
             let lo = g.line_total(0, zt);
             let hi = g.line_total(g.ny() + 1, zt);
-            self.data.copy_within(
-                g.line_total(g.ny(), zt) * len..(g.line_total(g.ny(), zt) + 1) * len,
-                lo * len,
-            );
-            self.data.copy_within(
-                g.line_total(1, zt) * len..(g.line_total(1, zt) + 1) * len,
-                hi * len,
-            );
+            let data = self.data_mut();
+            let last = g.line_total(g.ny(), zt);
+            let first = g.line_total(1, zt);
+            data.copy_within(last * len..(last + 1) * len, lo * len);
+            data.copy_within(first * len..(first + 1) * len, hi * len);
         }
     }
 
@@ -150,7 +195,31 @@ impl<L: Lattice, T: Real> Populations<L, T> {
         }
         let layer = g.ny_total() * self.line_len();
         let nz = g.nz();
-        self.data.copy_within(nz * layer..(nz + 1) * layer, 0);
-        self.data.copy_within(layer..2 * layer, (nz + 1) * layer);
+        let data = self.data_mut();
+        data.copy_within(nz * layer..(nz + 1) * layer, 0);
+        data.copy_within(layer..2 * layer, (nz + 1) * layer);
     }
 }
+
+/// Asks the kernel to back a large buffer with transparent huge pages.
+///
+/// A step streams through 2Q rows at once; with 4 KiB pages a large lattice then misses the TLB on
+/// most rows (measured: D2Q9 f64 at 1024^2 runs 79 MLUPS without, see the `kernels` bench).
+#[cfg(target_os = "linux")]
+#[allow(unsafe_code)]
+fn advise_huge_pages<T>(data: &[T]) {
+    const PAGE: usize = 4096;
+    let bytes = core::mem::size_of_val(data);
+    if bytes < (4 << 20) {
+        return;
+    }
+    let start = data.as_ptr() as usize;
+    let aligned = start.next_multiple_of(PAGE);
+    let len = (start + bytes - aligned) / PAGE * PAGE;
+    // SAFETY: [aligned, aligned + len) lies inside the live allocation of `data`; MADV_HUGEPAGE is
+    // advisory only and never changes the memory's contents, so no Rust invariant is touched.
+    let _ = unsafe { libc::madvise(aligned as *mut libc::c_void, len, libc::MADV_HUGEPAGE) };
+}
+
+#[cfg(not(target_os = "linux"))]
+fn advise_huge_pages<T>(_data: &[T]) {}

@@ -51,6 +51,7 @@ pub fn stream_collide<L, T, C, F>(
     let grid = *src.grid();
     assert_eq!(grid, *dst.grid(), "source and destination grids differ");
     let len = src.line_len();
+    let (row_stride, interior_start) = (src.row_stride(), src.interior_start());
     let src = src.data();
     let level = fearless_simd::Level::new();
     // Tasks of at least ~16k cells: small grids stay on one thread instead of paying for the split.
@@ -67,6 +68,8 @@ pub fn stream_collide<L, T, C, F>(
                 grid: &grid,
                 src,
                 r,
+                row_stride,
+                interior_start,
             };
             match kernel {
                 Kernel::Scalar => {
@@ -84,6 +87,8 @@ struct Line<'a, T> {
     grid: &'a Grid,
     src: &'a [T],
     r: usize,
+    row_stride: usize,
+    interior_start: usize,
 }
 
 impl<T: Real> Line<'_, T> {
@@ -117,30 +122,36 @@ impl<T: Real> Line<'_, T> {
     {
         let grid = self.grid;
         let nx = grid.nx();
-        let nxt = grid.nx_total();
+        let stride = self.row_stride;
+        let first = self.interior_start;
         let r = self.r as isize;
         let sources: L::Pops<&[T]> = L::pops_from_fn(|i| {
             let c = L::C[i];
             let rs = (r - grid.line_shift(c)) as usize;
-            let start = ((rs * L::Q + i) * nxt) as isize + 1 - c[0] as isize;
-            &self.src[start as usize..start as usize + nx]
+            let start = (((rs * L::Q + i) * stride + first) as isize - c[0] as isize) as usize;
+            &self.src[start..start + nx]
         });
         let (y, z) = if F::ACTIVE {
             grid.line_coords(self.r)
         } else {
             (0, 0)
         };
+        // Destination rows cut to the interior, so that the block bounds below are provably in range.
+        let mut rows: Vec<&mut [T]> = out
+            .chunks_exact_mut(stride)
+            .map(|row| &mut row[first..first + nx])
+            .collect();
         let mut k = k0;
         while k + V::LANES <= nx {
-            let mut f = L::pops_from_fn(|i| V::load(token, &sources[i][k..]));
+            let mut f = L::pops_from_fn(|i| V::load(token, &sources[i][k..k + V::LANES]));
             if F::ACTIVE {
                 let fv = force.lanes::<V>(token, k, y, z);
                 collision.collide(&mut f, Some(&fv));
             } else {
                 collision.collide(&mut f, None);
             }
-            for i in 0..L::Q {
-                f[i].store(&mut out[i * nxt + 1 + k..]);
+            for (i, row) in rows.iter_mut().enumerate() {
+                f[i].store(&mut row[k..k + V::LANES]);
             }
             k += V::LANES;
         }

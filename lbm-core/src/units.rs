@@ -52,7 +52,7 @@ impl Units {
         let dt = lattice_velocity * dx / velocity;
         let nu_lattice = viscosity * dt / (dx * dx);
         let tau = tau_from_viscosity(nu_lattice);
-        if !(tau > 0.5) {
+        if tau <= 0.5 || tau.is_nan() {
             return Err(LbmError::RelaxationTime { tau });
         }
         let mach = lattice_velocity / (1.0f64 / 3.0).sqrt();
@@ -112,7 +112,7 @@ impl Units {
 }
 
 fn positive(name: &'static str, value: f64) -> Result<(), LbmError> {
-    if !(value > 0.0) || !value.is_finite() {
+    if value <= 0.0 || !value.is_finite() {
         return Err(LbmError::OutOfRange {
             name,
             value,

@@ -55,7 +55,7 @@ impl<L: Lattice, T: Real> Collision<L, T> for Bgk<T> {
             }
         } else {
             for a in 0..L::D {
-                u[a] = u[a] * inv_rho;
+                u[a] *= inv_rho;
             }
         }
         let base = equilibrium_base::<L, V>(&u);

@@ -28,7 +28,7 @@ pub trait Collision<L: Lattice, T: Real>: Send + Sync {
 
 /// Checks tau > 1/2 (positive viscosity), naming `name` in the error.
 pub(crate) fn check_tau(tau: f64) -> Result<(), LbmError> {
-    if !(tau > 0.5) || !tau.is_finite() {
+    if tau <= 0.5 || !tau.is_finite() {
         return Err(LbmError::RelaxationTime { tau });
     }
     Ok(())

@@ -32,7 +32,7 @@ impl<T: Real> Trt<T> {
     /// TRT with shear relaxation time `tau` and magic parameter `magic` (> 0).
     pub fn with_magic(tau: f64, magic: f64) -> Result<Self, LbmError> {
         check_tau(tau)?;
-        if !(magic > 0.0) || !magic.is_finite() {
+        if magic <= 0.0 || !magic.is_finite() {
             return Err(LbmError::OutOfRange {
                 name: "magic parameter Lambda",
                 value: magic,
@@ -75,7 +75,7 @@ impl<L: Lattice, T: Real> Collision<L, T> for Trt<T> {
             }
         } else {
             for a in 0..L::D {
-                u[a] = u[a] * inv_rho;
+                u[a] *= inv_rho;
             }
         }
         let base = equilibrium_base::<L, V>(&u);
