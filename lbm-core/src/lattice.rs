@@ -31,6 +31,10 @@ pub trait Lattice: Copy + Clone + Default + Send + Sync + core::fmt::Debug + 'st
     type Pops<V: Copy>: Copy + Index<usize, Output = V> + IndexMut<usize> + AsRef<[V]> + AsMut<[V]>;
     /// Builds a population array from a function of the direction index.
     fn pops_from_fn<V: Copy>(f: impl FnMut(usize) -> V) -> Self::Pops<V>;
+    /// Calls `f(0)`, `f(1)`, ..., `f(Q - 1)` as straight-line code: every call sees a constant
+    /// direction, so velocity components and opposites fold away in kernels (a plain `for` loop
+    /// over 19 or 27 directions is not always unrolled by the compiler).
+    fn for_each_direction(f: impl FnMut(usize));
 }
 
 /// Index of the direction opposite to each direction, computed at compile time.
@@ -51,7 +55,7 @@ const fn opposites<const Q: usize>(c: &[[i32; 3]; Q]) -> [usize; Q] {
 }
 
 macro_rules! descriptor {
-    ($(#[$doc:meta])* $name:ident, $d:expr, $q:expr, $label:expr, $c:ident, $w:ident) => {
+    ($(#[$doc:meta])* $name:ident, $d:expr, $q:expr, $label:expr, $c:ident, $w:ident, [$($i:literal)*]) => {
         $(#[$doc])*
         #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
         pub struct $name;
@@ -67,6 +71,10 @@ macro_rules! descriptor {
             #[inline(always)]
             fn pops_from_fn<V: Copy>(f: impl FnMut(usize) -> V) -> [V; $q] {
                 core::array::from_fn(f)
+            }
+            #[inline(always)]
+            fn for_each_direction(mut f: impl FnMut(usize)) {
+                $(f($i);)*
             }
         }
     };
@@ -162,15 +170,17 @@ const W_D3Q27: [f64; 27] = {
 
 descriptor!(
     /// Two-dimensional, nine-velocity lattice: rest, four axis and four diagonal links.
-    D2Q9, 2, 9, "d2q9", C_D2Q9, W_D2Q9
+    D2Q9, 2, 9, "d2q9", C_D2Q9, W_D2Q9, [0 1 2 3 4 5 6 7 8]
 );
 descriptor!(
     /// Three-dimensional, nineteen-velocity lattice: rest, six face and twelve edge links.
-    D3Q19, 3, 19, "d3q19", C_D3Q19, W_D3Q19
+    D3Q19, 3, 19, "d3q19", C_D3Q19, W_D3Q19,
+    [0 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18]
 );
 descriptor!(
     /// Three-dimensional, twenty-seven-velocity lattice: D3Q19 plus the eight corner links.
-    D3Q27, 3, 27, "d3q27", C_D3Q27, W_D3Q27
+    D3Q27, 3, 27, "d3q27", C_D3Q27, W_D3Q27,
+    [0 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26]
 );
 
 /// The direction whose velocity is `C[i]` mirrored along axis `axis` (0 = x, 1 = y, 2 = z).
@@ -269,6 +279,13 @@ mod tests {
     #[test]
     fn d3q27_isotropic() {
         check_isotropy::<D3Q27>();
+    }
+
+    #[test]
+    fn for_each_direction_visits_every_direction_once() {
+        let mut seen = Vec::new();
+        D3Q27::for_each_direction(|i| seen.push(i));
+        assert_eq!(seen, (0..27).collect::<Vec<_>>());
     }
 
     #[test]

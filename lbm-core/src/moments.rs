@@ -26,24 +26,23 @@ pub fn c_dot<L: Lattice, V: Lane>(i: usize, u: &[V; 3], zero: V) -> V {
 /// Density `sum_i f_i` and momentum `sum_i f_i c_i` of one cell (or one lane block).
 #[inline(always)]
 pub fn density_momentum<L: Lattice, V: Lane>(f: &L::Pops<V>) -> (V, [V; 3]) {
-    let mut rho = f[0];
-    for i in 1..L::Q {
-        rho += f[i];
-    }
     let zero = V::splat(f[0].token(), V::Scalar::zero());
-    let mut j = [zero; 3];
-    for a in 0..L::D {
-        let mut acc: Option<V> = None;
-        for i in 0..L::Q {
-            match L::C[i][a] {
-                1 => acc = Some(acc.map_or(f[i], |s| s + f[i])),
-                -1 => acc = Some(acc.map_or(-f[i], |s| s - f[i])),
-                _ => {}
+    let mut rho: Option<V> = None;
+    let mut j: [Option<V>; 3] = [None; 3];
+    L::for_each_direction(
+        #[inline(always)]
+        |i| {
+            rho = Some(rho.map_or(f[i], |s| s + f[i]));
+            for a in 0..L::D {
+                match L::C[i][a] {
+                    1 => j[a] = Some(j[a].map_or(f[i], |s| s + f[i])),
+                    -1 => j[a] = Some(j[a].map_or(-f[i], |s| s - f[i])),
+                    _ => {}
+                }
             }
-        }
-        j[a] = acc.unwrap_or(zero);
-    }
-    (rho, j)
+        },
+    );
+    (rho.unwrap_or(zero), j.map(|c| c.unwrap_or(zero)))
 }
 
 /// Equilibrium population of direction `i`, given `rho`, `u` and `base = 1 - u.u / (2 cs^2)`:

@@ -14,6 +14,9 @@ use crate::lattice::Lattice;
 use crate::populations::Populations;
 use crate::real::Real;
 
+/// Largest number of directions the kernel supports (D3Q27).
+pub const MAX_Q: usize = 27;
+
 /// Which code path runs the collision.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -50,6 +53,10 @@ pub fn stream_collide<L, T, C, F>(
 {
     let grid = *src.grid();
     assert_eq!(grid, *dst.grid(), "source and destination grids differ");
+    assert!(
+        L::Q <= MAX_Q,
+        "lattices with more than {MAX_Q} directions are not supported"
+    );
     let len = src.line_len();
     let (row_stride, interior_start) = (src.row_stride(), src.interior_start());
     let src = src.data();
@@ -137,10 +144,11 @@ impl<T: Real> Line<'_, T> {
             (0, 0)
         };
         // Destination rows cut to the interior, so that the block bounds below are provably in range.
-        let mut rows: Vec<&mut [T]> = out
-            .chunks_exact_mut(stride)
-            .map(|row| &mut row[first..first + nx])
-            .collect();
+        // (A fixed array rather than a Vec: no allocation per line.)
+        let mut rows: [&mut [T]; MAX_Q] = Default::default();
+        for (slot, row) in rows.iter_mut().zip(out.chunks_exact_mut(stride)) {
+            *slot = &mut row[first..first + nx];
+        }
         let mut k = k0;
         while k + V::LANES <= nx {
             let mut f = L::pops_from_fn(|i| V::load(token, &sources[i][k..k + V::LANES]));
@@ -150,7 +158,7 @@ impl<T: Real> Line<'_, T> {
             } else {
                 collision.collide(&mut f, None);
             }
-            for (i, row) in rows.iter_mut().enumerate() {
+            for (i, row) in rows.iter_mut().take(L::Q).enumerate() {
                 f[i].store(&mut row[k..k + V::LANES]);
             }
             k += V::LANES;

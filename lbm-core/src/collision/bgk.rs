@@ -70,17 +70,20 @@ impl<L: Lattice, T: Real> Collision<L, T> for Bgk<T> {
             }
             (force, u_dot_f * T::c(3.0))
         });
-        for i in 0..L::Q {
-            let feq = equilibrium_i::<L, V>(i, rho, &u, base);
-            let mut post = f[i] * keep + feq * omega;
-            if let Some((force, u_dot_f3)) = forcing {
-                let prefactor = (one - omega * half) * T::c(L::W[i]);
-                let cf = c_dot::<L, V>(i, force, zero);
-                let cu = c_dot::<L, V>(i, &u, zero);
-                let s = cf * T::c(3.0) - u_dot_f3 + cu * cf * T::c(9.0);
-                post += s * prefactor;
-            }
-            f[i] = post;
-        }
+        L::for_each_direction(
+            #[inline(always)]
+            |i| {
+                let feq = equilibrium_i::<L, V>(i, rho, &u, base);
+                let mut post = f[i] * keep + feq * omega;
+                if let Some((force, u_dot_f3)) = forcing {
+                    let prefactor = (one - omega * half) * T::c(L::W[i]);
+                    let cf = c_dot::<L, V>(i, force, zero);
+                    let cu = c_dot::<L, V>(i, &u, zero);
+                    let s = cf * T::c(3.0) - u_dot_f3 + cu * cf * T::c(9.0);
+                    post += s * prefactor;
+                }
+                f[i] = post;
+            },
+        );
     }
 }

@@ -88,39 +88,44 @@ impl<L: Lattice, T: Real> Collision<L, T> for Trt<T> {
             }
             s * T::c(3.0)
         });
-        for i in 0..L::Q {
-            let o = L::OPPOSITE[i];
-            if o == i {
-                // Rest population: symmetric only.
-                let feq = equilibrium_i::<L, V>(i, rho, &u, base);
-                let mut post = f[i] - (f[i] - feq) * wp;
-                if let Some(u_dot_f3) = u_dot_f3 {
-                    post -= u_dot_f3 * ((one - wp * half) * T::c(L::W[i]));
+        L::for_each_direction(
+            #[inline(always)]
+            |i| {
+                let o = L::OPPOSITE[i];
+                if o == i {
+                    // Rest population: symmetric only.
+                    let feq = equilibrium_i::<L, V>(i, rho, &u, base);
+                    let mut post = f[i] - (f[i] - feq) * wp;
+                    if let Some(u_dot_f3) = u_dot_f3 {
+                        post -= u_dot_f3 * ((one - wp * half) * T::c(L::W[i]));
+                    }
+                    f[i] = post;
+                    return;
                 }
-                f[i] = post;
-                continue;
-            }
-            if o < i {
-                continue;
-            }
-            let feq_i = equilibrium_i::<L, V>(i, rho, &u, base);
-            let feq_o = equilibrium_i::<L, V>(o, rho, &u, base);
-            let sym = ((f[i] + f[o]) - (feq_i + feq_o)) * (wp * half);
-            let anti = ((f[i] - f[o]) - (feq_i - feq_o)) * (wm * half);
-            let mut post_i = f[i] - sym - anti;
-            let mut post_o = f[o] - sym + anti;
-            if let (Some(force), Some(u_dot_f3)) = (force, u_dot_f3) {
-                // Guo source split into its even part (relaxed with omega+) and odd part (omega-).
-                let w = T::c(L::W[i]);
-                let cf = c_dot::<L, V>(i, force, zero);
+                if o < i {
+                    return;
+                }
+                // Even and odd parts of the equilibrium pair: w rho (base + 4.5 (c.u)^2) and w rho 3 c.u.
+                let w_rho = rho * T::c(L::W[i]);
                 let cu = c_dot::<L, V>(i, &u, zero);
-                let even = (cu * cf * T::c(9.0) - u_dot_f3) * ((one - wp * half) * w);
-                let odd = cf * ((one - wm * half) * w * T::c(3.0));
-                post_i += even + odd;
-                post_o += even - odd;
-            }
-            f[i] = post_i;
-            f[o] = post_o;
-        }
+                let eq_even = w_rho * (base + cu * cu * T::c(4.5));
+                let eq_odd = w_rho * cu * T::c(3.0);
+                let sym = ((f[i] + f[o]) * half - eq_even) * wp;
+                let anti = ((f[i] - f[o]) * half - eq_odd) * wm;
+                let mut post_i = f[i] - sym - anti;
+                let mut post_o = f[o] - sym + anti;
+                if let (Some(force), Some(u_dot_f3)) = (force, u_dot_f3) {
+                    // Guo source split into its even part (relaxed with omega+) and odd part (omega-).
+                    let w = T::c(L::W[i]);
+                    let cf = c_dot::<L, V>(i, force, zero);
+                    let even = (cu * cf * T::c(9.0) - u_dot_f3) * ((one - wp * half) * w);
+                    let odd = cf * ((one - wm * half) * w * T::c(3.0));
+                    post_i += even + odd;
+                    post_o += even - odd;
+                }
+                f[i] = post_i;
+                f[o] = post_o;
+            },
+        );
     }
 }
