@@ -127,3 +127,51 @@ pub fn check<L: Lattice, T: Real>(
     }
     Ok(total)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Bgk, D2Q9, Grid, Simulation};
+
+    #[test]
+    fn healthy_state_reports_extremes() {
+        let mut sim =
+            Simulation::<D2Q9, f64, _>::new(Grid::new_2d(8, 6).unwrap(), Bgk::new(0.8).unwrap());
+        sim.populations_mut()
+            .fill_equilibrium(|x, _, _| (1.0 + 0.01 * x as f64, [0.05, 0.0, 0.0]));
+        let rep = check(sim.populations(), 0, DEFAULT_MACH_LIMIT).unwrap();
+        assert!((rep.min_density - 1.0).abs() < 1e-12);
+        assert!((rep.max_density - 1.07).abs() < 1e-12);
+        assert!(rep.max_mach > 0.05 * 3f64.sqrt() * 0.9);
+    }
+
+    #[test]
+    fn reports_the_first_bad_cell_and_the_step() {
+        let mut sim =
+            Simulation::<D2Q9, f64, _>::new(Grid::new_2d(8, 6).unwrap(), Bgk::new(0.8).unwrap());
+        sim.populations_mut().set(3, 5, 4, 0, f64::NAN);
+        sim.populations_mut().set(3, 6, 4, 0, f64::NAN);
+        let err = check(sim.populations(), 17, DEFAULT_MACH_LIMIT).unwrap_err();
+        assert_eq!(err.cell, [5, 4, 0]);
+        assert_eq!(err.step, 17);
+        assert_eq!(err.issue, HealthIssue::NotFinite);
+        let msg = err.to_string();
+        assert!(msg.contains("step 17") && msg.contains("(5, 4, 0)") && msg.contains("entropic"));
+
+        let mut sim =
+            Simulation::<D2Q9, f64, _>::new(Grid::new_2d(4, 4).unwrap(), Bgk::new(0.8).unwrap());
+        for i in 0..9 {
+            sim.populations_mut().set(i, 1, 2, 0, -0.1);
+        }
+        let err = sim.health(DEFAULT_MACH_LIMIT).unwrap_err();
+        assert!(matches!(err.issue, HealthIssue::NonPositiveDensity { .. }));
+        assert_eq!(err.cell, [1, 2, 0]);
+
+        let mut sim =
+            Simulation::<D2Q9, f64, _>::new(Grid::new_2d(4, 4).unwrap(), Bgk::new(0.8).unwrap());
+        sim.populations_mut()
+            .fill_equilibrium(|_, _, _| (1.0, [0.4, 0.0, 0.0]));
+        let err = sim.health(DEFAULT_MACH_LIMIT).unwrap_err();
+        assert!(matches!(err.issue, HealthIssue::Mach { .. }));
+    }
+}

@@ -151,16 +151,21 @@ impl<T: Real> Line<'_, T> {
         }
         let mut k = k0;
         while k + V::LANES <= nx {
-            let mut f = L::pops_from_fn(|i| V::load(token, &sources[i][k..k + V::LANES]));
+            let mut f = L::pops_from_fn(|_| V::splat(token, T::zero()));
+            L::for_each_direction(
+                #[inline(always)]
+                |i| f[i] = V::load(token, &sources[i][k..k + V::LANES]),
+            );
             if F::ACTIVE {
                 let fv = force.lanes::<V>(token, k, y, z);
                 collision.collide(&mut f, Some(&fv));
             } else {
                 collision.collide(&mut f, None);
             }
-            for (i, row) in rows.iter_mut().take(L::Q).enumerate() {
-                f[i].store(&mut row[k..k + V::LANES]);
-            }
+            L::for_each_direction(
+                #[inline(always)]
+                |i| f[i].store(&mut rows[i][k..k + V::LANES]),
+            );
             k += V::LANES;
         }
         k
