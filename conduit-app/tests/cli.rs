@@ -87,3 +87,26 @@ fn bad_input_exits_nonzero_with_a_clear_message() {
     rejects(&["bench", "--threads", "0"], "threads");
     rejects(&["validate", "taylor-green", "--operator", "mrt"], "mrt");
 }
+
+/// BGK at tau = 0.5001 (Re ~ 4e4 on a 16^2 grid) diverges: the health check stops the run and the
+/// report says where and when, with exit status 1 and no panic.
+#[test]
+fn divergence_is_reported_not_hidden() {
+    let out = conduit(&[
+        "validate",
+        "taylor-green",
+        "--n",
+        "16",
+        "--tau",
+        "0.5001",
+        "--json",
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    let v: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
+    assert_eq!(v["stable"], false);
+    assert_eq!(v["passed"], false);
+    let failure = &v["details"]["health_failure"];
+    assert!(failure["step"].as_u64().unwrap() > 0);
+    assert!(failure["message"].as_str().unwrap().contains("entropic"));
+}

@@ -118,7 +118,11 @@ impl Job for TaylorGreen {
             } else {
                 (num / den).sqrt()
             },
-            decay_rate_ratio: measured_rate / (2.0 * nu * k * k),
+            decay_rate_ratio: if timed.failure.is_some() {
+                f64::NAN
+            } else {
+                measured_rate / (2.0 * nu * k * k)
+            },
             failure: timed.failure.as_ref().map(failure_json),
         })
     }
