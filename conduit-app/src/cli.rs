@@ -9,7 +9,10 @@ use crate::dispatch::{
     KernelArg, LatticeArg, OperatorArg, OperatorSpec, PrecisionArg, dispatch, lattice_name,
 };
 use crate::report::Report;
-use crate::validate::poiseuille::{self, Poiseuille};
+use crate::validate::cavity::{self, Cavity};
+use crate::validate::couette::Couette;
+use crate::validate::cylinder::{self, Cylinder, CylinderCase};
+use crate::validate::poiseuille::{self, Drive, Poiseuille};
 use crate::validate::taylor_green::{self, TaylorGreen};
 
 /// lbm-rs conduit: lattice Boltzmann validation cases, kernel benchmarks and the conduit case.
@@ -42,8 +45,59 @@ pub enum Command {
 pub enum Case {
     /// Decaying Taylor-Green vortex (relative L2 velocity error, observed order).
     TaylorGreen(TaylorGreenArgs),
-    /// Body-force driven channel flow between halfway bounce-back walls.
+    /// Channel flow between halfway bounce-back walls, body-force or pressure driven.
     Poiseuille(PoiseuilleArgs),
+    /// Plane Couette flow: moving top wall, linear profile.
+    Couette(CouetteArgs),
+    /// Lid-driven cavity against Ghia, Ghia & Shin (1982).
+    Cavity(CavityArgs),
+    /// Flow past a cylinder, Schaefer & Turek (1996) 2D-1 / 2D-2.
+    Cylinder(CylinderArgs),
+}
+
+/// `validate couette` options.
+#[derive(Debug, Args)]
+pub struct CouetteArgs {
+    /// Channel width in cells.
+    #[arg(long, default_value_t = 32)]
+    pub n: usize,
+    /// Relaxation time (> 0.5).
+    #[arg(long, default_value_t = 0.8)]
+    pub tau: f64,
+    /// Operator options.
+    #[command(flatten)]
+    pub op: OperatorArgs,
+}
+
+/// `validate cavity` options.
+#[derive(Debug, Args)]
+pub struct CavityArgs {
+    /// Cells per side (odd, so that a node column lies on each centreline).
+    #[arg(long, default_value_t = 129)]
+    pub n: usize,
+    /// Reynolds number U_lid N / nu (Ghia tabulates 100, 400, 1000).
+    #[arg(long, default_value_t = 100.0)]
+    pub re: f64,
+    /// Write u_vertical_centerline.csv and v_horizontal_centerline.csv here.
+    #[arg(long)]
+    pub out: Option<std::path::PathBuf>,
+    /// Operator options.
+    #[command(flatten)]
+    pub op: OperatorArgs,
+}
+
+/// `validate cylinder` options.
+#[derive(Debug, Args)]
+pub struct CylinderArgs {
+    /// Benchmark case.
+    #[arg(long, value_enum, default_value = "2d-1")]
+    pub case: CylinderCase,
+    /// Cells per cylinder diameter.
+    #[arg(long, default_value_t = 20)]
+    pub n: usize,
+    /// Operator options.
+    #[command(flatten)]
+    pub op: OperatorArgs,
 }
 
 /// Options shared by the operator-level cases.
@@ -95,6 +149,9 @@ pub struct PoiseuilleArgs {
     /// Run widths 8, 16, 32, 64 and report the observed order.
     #[arg(long)]
     pub convergence: bool,
+    /// What drives the flow.
+    #[arg(long, value_enum, default_value = "body")]
+    pub drive: Drive,
     /// Operator options.
     #[command(flatten)]
     pub op: OperatorArgs,
@@ -211,6 +268,7 @@ pub fn execute(cli: &Cli) -> Result<Report> {
                 let job = Poiseuille {
                     n,
                     kernel: a.op.kernel.into(),
+                    drive: a.drive,
                 };
                 runs.push(dispatch(LatticeArg::D2q9, a.op.precision, sp, job)?);
             }
@@ -218,12 +276,86 @@ pub fn execute(cli: &Cli) -> Result<Report> {
                 PrecisionArg::F32 => f32::EPSILON as f64,
                 PrecisionArg::F64 => f64::EPSILON,
             };
-            let mut report = poiseuille::report(&runs, a.convergence, exact, eps);
+            let nx = match a.drive {
+                Drive::Body => poiseuille::NX,
+                Drive::Pressure => 2 * a.n + 1,
+            };
+            let exact_scheme = exact && a.drive == Drive::Body;
+            let mut report = poiseuille::report(&runs, a.convergence, exact_scheme, eps, |n| {
+                (n * if a.drive == Drive::Body {
+                    nx
+                } else {
+                    2 * n + 1
+                }) as f64
+            });
+            if a.drive == Drive::Pressure && !a.convergence {
+                // Compressibility of the LBM bounds the match: the density difference is ~1e-6.
+                report.tolerance.insert("l2_velocity".into(), 1e-6);
+            }
             label(&mut report, LatticeArg::D2q9, &a.op);
             report.details["tau"] = tau.into();
             report.details["lambda"] = lambda.into();
+            report.details["drive"] = format!("{:?}", a.drive).to_lowercase().into();
             report.judge();
             debug_assert_eq!(D2Q9::NAME, report.lattice);
+            Ok(report)
+        }
+        Command::Validate(Case::Couette(a)) => {
+            check_n(a.n)?;
+            let sp = spec(&a.op, a.tau)?;
+            let job = Couette {
+                n: a.n,
+                kernel: a.op.kernel.into(),
+            };
+            let mut report = dispatch(LatticeArg::D2q9, a.op.precision, sp, job)?;
+            label(&mut report, LatticeArg::D2q9, &a.op);
+            report.judge();
+            Ok(report)
+        }
+        Command::Validate(Case::Cavity(a)) => {
+            if a.n < 9 {
+                bail!(
+                    "--n = {} is out of range: the cavity needs at least 9 cells per side",
+                    a.n
+                );
+            }
+            if a.re <= 0.0 || !a.re.is_finite() {
+                bail!(
+                    "--re = {} is out of range: the Reynolds number must be > 0",
+                    a.re
+                );
+            }
+            let tau = cavity::tau_for(a.re, a.n);
+            let sp = spec(&a.op, tau).context("--re too high for this --n: refine the grid")?;
+            let job = Cavity {
+                n: a.n,
+                re: a.re,
+                kernel: a.op.kernel.into(),
+                out: a.out.clone(),
+            };
+            let mut report = dispatch(LatticeArg::D2q9, a.op.precision, sp, job)?;
+            label(&mut report, LatticeArg::D2q9, &a.op);
+            report.judge();
+            Ok(report)
+        }
+        Command::Validate(Case::Cylinder(a)) => {
+            if a.n < 4 {
+                bail!(
+                    "--n = {} is out of range: at least 4 cells per cylinder diameter",
+                    a.n
+                );
+            }
+            let tau = cylinder::tau_for(a.case, a.n);
+            let sp =
+                spec(&a.op, tau).context("the Reynolds number needs more cells per diameter")?;
+            let job = Cylinder {
+                case: a.case,
+                n: a.n,
+                kernel: a.op.kernel.into(),
+            };
+            let mut report = dispatch(LatticeArg::D2q9, a.op.precision, sp, job)?;
+            label(&mut report, LatticeArg::D2q9, &a.op);
+            report.judge();
             Ok(report)
         }
         Command::Bench(a) => {

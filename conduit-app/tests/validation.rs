@@ -2,7 +2,7 @@
 
 use conduit_app::dispatch::{LatticeArg, OperatorArg, OperatorSpec, PrecisionArg, dispatch};
 use conduit_app::report::observed_order;
-use conduit_app::validate::poiseuille::{self, Poiseuille};
+use conduit_app::validate::poiseuille::{self, Drive, Poiseuille};
 use conduit_app::validate::taylor_green::{CONVERGENCE_NS, TaylorGreen};
 use lbm_core::Kernel;
 
@@ -75,6 +75,7 @@ fn poiseuille_is_exact_at_magic_three_sixteenths() {
         Poiseuille {
             n: 16,
             kernel: Kernel::Simd,
+            drive: Drive::Body,
         },
     )
     .unwrap();
@@ -86,6 +87,7 @@ fn poiseuille_is_exact_at_magic_three_sixteenths() {
         Poiseuille {
             n: 16,
             kernel: Kernel::Scalar,
+            drive: Drive::Body,
         },
     )
     .unwrap();
@@ -107,6 +109,7 @@ fn poiseuille_is_second_order_elsewhere() {
                     Poiseuille {
                         n,
                         kernel: Kernel::Simd,
+                        drive: Drive::Body,
                     },
                 )
                 .unwrap()

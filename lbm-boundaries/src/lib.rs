@@ -1,17 +1,20 @@
 //! # lbm-boundaries
 //!
-//! Boundary conditions for [`lbm_core`]. So far: halfway bounce-back walls, resting or moving
-//! (Ladd 1994), on any side of the domain, applied through the halo so that the fused
-//! stream-and-collide kernel runs unchanged. Other sides stay periodic.
+//! Boundary conditions for [`lbm_core`]: halfway bounce-back walls, resting or moving (Ladd 1994);
+//! Zou-He velocity and pressure sides (D2Q9) with inlet profiles (uniform, parabolic, power law,
+//! boundary layer, smoothly ramped); do-nothing outflow; obstacles with momentum-exchange forces
+//! (Ladd and Wen et al. 2014); shapes to mark solid cells. Every rule is applied before the fused
+//! pull by writing the populations the boundary nodes will pull (into the halo, or into the solid
+//! node a link points at), so the stream-and-collide kernel runs unchanged, with no test per cell.
 //!
 //! Body-force driven channel flow between two resting walls (Poiseuille):
 //!
 //! ```
-//! use lbm_boundaries::{DomainWalls, Face};
+//! use lbm_boundaries::{DomainSides, Face};
 //! use lbm_core::{Bgk, D2Q9, Grid, Simulation, UniformForce};
 //!
 //! let (nx, ny, tau) = (4, 16, 0.8);
-//! let walls = DomainWalls::periodic()
+//! let walls = DomainSides::periodic()
 //!     .with_wall(Face::YMin, [0.0; 3])
 //!     .with_wall(Face::YMax, [0.0; 3]);
 //! let nu = (tau - 0.5) / 3.0;
@@ -26,6 +29,17 @@
 //! # Ok::<(), lbm_core::LbmError>(())
 //! ```
 
-mod walls;
+mod boundaries;
+mod geometry;
+mod obstacle;
+mod profile;
+mod sides;
 
-pub use walls::{DomainWalls, Face, Side};
+pub use boundaries::Boundaries;
+pub use geometry::Solid;
+pub use obstacle::{MomentumExchange, Obstacle};
+pub use profile::{Profile, Shape};
+pub use sides::{DomainSides, Face, Side};
+
+#[cfg(test)]
+mod tests;

@@ -1,8 +1,9 @@
 //! Halo rules: what the one-cell halo holds before each fused stream-and-collide.
 //!
 //! A rule fills the halo populations that interior cells will pull. Periodic copies wrap the
-//! domain; a boundary crate can instead put there the populations that implement a wall
-//! (halfway bounce-back along a domain side costs nothing inside the kernel this way).
+//! domain; a boundary crate can instead put there the populations that implement a wall, an inlet
+//! or an outlet (and, in the storage of solid cells, those of an obstacle's links), so boundaries
+//! cost nothing inside the kernel: the pull reads them like any neighbour.
 
 use crate::lattice::Lattice;
 use crate::populations::Populations;
@@ -10,8 +11,9 @@ use crate::real::Real;
 
 /// Fills the halo of the post-collision populations before streaming.
 pub trait HaloRule<L: Lattice, T: Real>: Send + Sync {
-    /// Fills `f`'s halo; `time` is the number of steps done so far.
-    fn fill(&self, f: &mut Populations<L, T>, time: u64);
+    /// Fills `f`'s halo; `time` is the number of steps done so far. A rule may record what it
+    /// measures on the way (e.g. the momentum exchanged with an obstacle).
+    fn fill(&mut self, f: &mut Populations<L, T>, time: u64);
 }
 
 /// Periodic in every direction: the default.
@@ -19,7 +21,7 @@ pub trait HaloRule<L: Lattice, T: Real>: Send + Sync {
 pub struct Periodic;
 
 impl<L: Lattice, T: Real> HaloRule<L, T> for Periodic {
-    fn fill(&self, f: &mut Populations<L, T>, _time: u64) {
+    fn fill(&mut self, f: &mut Populations<L, T>, _time: u64) {
         f.wrap_x();
         f.wrap_y();
         f.wrap_z();

@@ -72,6 +72,16 @@ pub fn check<L: Lattice, T: Real>(
     step: u64,
     mach_limit: f64,
 ) -> Result<HealthReport, HealthError> {
+    check_where(f, step, mach_limit, |_, _, _| true)
+}
+
+/// Like [`check`], over the cells where `include(x, y, z)` holds.
+pub fn check_where<L: Lattice, T: Real>(
+    f: &Populations<L, T>,
+    step: u64,
+    mach_limit: f64,
+    include: impl Fn(usize, usize, usize) -> bool + Sync,
+) -> Result<HealthReport, HealthError> {
     let g = *f.grid();
     let lines: Vec<usize> = (0..g.lines()).filter(|&r| g.is_interior_line(r)).collect();
     let cs = L::CS2.sqrt();
@@ -85,6 +95,9 @@ pub fn check<L: Lattice, T: Real>(
                 max_mach: 0.0,
             };
             for x in 0..g.nx() {
+                if !include(x, y, z) {
+                    continue;
+                }
                 let cell = f.cell(x, y, z);
                 let fail = |issue| HealthError {
                     step,

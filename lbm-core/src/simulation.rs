@@ -1,6 +1,7 @@
 //! A simulation: populations, a collision operator, a body force and a halo rule, as types.
 
 use crate::collision::Collision;
+use crate::flags::CellFlags;
 use crate::forcing::{BodyForce, NoForce};
 use crate::grid::Grid;
 use crate::halo::{HaloRule, Periodic};
@@ -97,6 +98,16 @@ where
         &mut self.f
     }
 
+    /// The halo rule (boundaries), e.g. to read the forces it measured.
+    pub fn halo(&self) -> &H {
+        &self.halo
+    }
+
+    /// The halo rule, mutable (e.g. to move a wall).
+    pub fn halo_mut(&mut self) -> &mut H {
+        &mut self.halo
+    }
+
     /// The collision operator.
     pub fn collision(&self) -> &C {
         &self.collision
@@ -152,5 +163,16 @@ where
     /// Checks every cell for NaN, non-positive density and Mach >= `mach_limit`.
     pub fn health(&self, mach_limit: f64) -> Result<HealthReport, HealthError> {
         health::check(&self.f, self.time, mach_limit)
+    }
+
+    /// The same check over the fluid cells of `flags` only (solid cells hold boundary ghosts).
+    pub fn health_fluid(
+        &self,
+        mach_limit: f64,
+        flags: &CellFlags,
+    ) -> Result<HealthReport, HealthError> {
+        health::check_where(&self.f, self.time, mach_limit, |x, y, z| {
+            flags.is_fluid(x, y, z)
+        })
     }
 }

@@ -1,5 +1,8 @@
 //! Validation cases: each compares a run with an analytical solution or published reference.
 
+pub mod cavity;
+pub mod couette;
+pub mod cylinder;
 pub mod poiseuille;
 pub mod taylor_green;
 
@@ -60,4 +63,113 @@ pub fn failure_json(e: &HealthError) -> serde_json::Value {
         "cell": e.cell,
         "message": e.to_string(),
     })
+}
+
+/// Outcome of a run to a steady state.
+pub struct Steady {
+    /// Steps run.
+    pub steps: u64,
+    /// Seconds spent stepping.
+    pub wall_seconds: f64,
+    /// Relative L2 change of the probe over the last interval.
+    pub residual: f64,
+    /// The probe at the end.
+    pub probe: Vec<f64>,
+    /// Health failure, if any.
+    pub failure: Option<serde_json::Value>,
+}
+
+/// Runs until the relative L2 change of `probe` over `interval` steps falls below `tolerance`
+/// (or `max_steps`), checking health every [`HEALTH_INTERVAL`] steps over the cells `fluid` holds.
+pub fn run_to_steady<L, T, C, F, H>(
+    sim: &mut Simulation<L, T, C, F, H>,
+    probe: impl Fn(&Simulation<L, T, C, F, H>) -> Vec<f64>,
+    interval: u64,
+    tolerance: f64,
+    max_steps: u64,
+    flags: Option<&lbm_core::CellFlags>,
+) -> Steady
+where
+    L: Lattice,
+    T: Real,
+    C: Collision<L, T>,
+    F: BodyForce<T>,
+    H: HaloRule<L, T>,
+{
+    let (mut steps, mut wall, mut residual) = (0u64, 0.0, f64::INFINITY);
+    let mut previous = probe(sim);
+    let mut failure = None;
+    'outer: while steps < max_steps {
+        let mut done = 0;
+        while done < interval {
+            let chunk = HEALTH_INTERVAL.min(interval - done);
+            let start = Instant::now();
+            sim.run(chunk);
+            wall += start.elapsed().as_secs_f64();
+            done += chunk;
+            steps += chunk;
+            let limit = lbm_core::health::DEFAULT_MACH_LIMIT;
+            let health = match flags {
+                Some(flags) => sim.health_fluid(limit, flags),
+                None => sim.health(limit),
+            };
+            if let Err(e) = health {
+                failure = Some(failure_json(&e));
+                break 'outer;
+            }
+        }
+        let current = probe(sim);
+        let change: f64 = current
+            .iter()
+            .zip(&previous)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum();
+        let norm: f64 = current.iter().map(|a| a * a).sum();
+        residual = (change / norm.max(1e-300)).sqrt();
+        previous = current;
+        if residual < tolerance {
+            break;
+        }
+    }
+    Steady {
+        steps,
+        wall_seconds: wall,
+        residual,
+        probe: previous,
+        failure,
+    }
+}
+
+/// Relative L2 distance between `values` and `reference`.
+pub fn relative_l2(values: &[f64], reference: &[f64]) -> f64 {
+    let num: f64 = values
+        .iter()
+        .zip(reference)
+        .map(|(a, b)| (a - b).powi(2))
+        .sum();
+    let den: f64 = reference.iter().map(|b| b * b).sum();
+    (num / den).sqrt()
+}
+
+/// An empty report for `case`, to be filled by the caller.
+pub fn blank_report(case: &str, lattice: &str, n: usize, reference: &str) -> crate::report::Report {
+    crate::report::Report {
+        case: case.into(),
+        lattice: lattice.into(),
+        operator: String::new(),
+        precision: String::new(),
+        n,
+        steps: 0,
+        wall_seconds: 0.0,
+        mlups: 0.0,
+        stable: true,
+        error: Default::default(),
+        reference: reference.into(),
+        tolerance: Default::default(),
+        passed: false,
+        kernel: String::new(),
+        simd_level: String::new(),
+        threads: 0,
+        details: serde_json::json!({}),
+    }
 }

@@ -1,4 +1,5 @@
-//! Body-force driven Poiseuille flow between halfway bounce-back walls.
+//! Poiseuille flow between halfway bounce-back walls, driven by a body force (periodic along x) or
+//! by Zou-He pressure sides.
 //!
 //! Channel of width H = n cells, periodic along x, walls halfway between the last fluid node and
 //! the halo: u(y) = F / (2 rho nu) y (H - y) with y = j + 1/2 at node j. With halfway bounce-back
@@ -8,11 +9,11 @@
 //! 1997; refdata/lbm_analytical_and_accuracy.csv).
 
 use anyhow::Result;
-use lbm_boundaries::{DomainWalls, Face};
+use lbm_boundaries::{DomainSides, Face, Side};
 use lbm_core::{Collision, Grid, Kernel, Lattice, Real, Simulation, UniformForce};
 use serde_json::json;
 
-use super::{failure_json, run_checked};
+use super::{relative_l2, run_to_steady};
 use crate::dispatch::Job;
 use crate::report::{Report, observed_order};
 
@@ -55,12 +56,27 @@ pub fn steady_tolerance<T: Real>() -> f64 {
     (1e3 * T::EPSILON_F64).max(1e-13)
 }
 
+/// What drives the flow.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Drive {
+    /// A uniform body force (Guo forcing), periodic along x.
+    Body,
+    /// Zou-He pressure inlet and outlet (density difference), length 2n + 1 between them.
+    Pressure,
+}
+
+/// Centreline velocity of pressure-driven runs: small, so that the density difference that drives
+/// the flow (and with it the compressibility error of the LBM) stays near 1e-6.
+pub const U_MAX_PRESSURE: f64 = 1e-5;
+
 /// One Poiseuille run with channel width `n`.
 pub struct Poiseuille {
     /// Channel width in cells.
     pub n: usize,
     /// Code path.
     pub kernel: Kernel,
+    /// Body force or pressure difference.
+    pub drive: Drive,
 }
 
 impl Job for Poiseuille {
@@ -74,70 +90,75 @@ impl Job for Poiseuille {
         let h = self.n;
         let tau = collision.relaxation_time().f64();
         let nu = (tau - 0.5) / 3.0;
-        let force = 8.0 * nu * U_MAX / (h * h) as f64;
-        let walls = DomainWalls::periodic()
-            .with_wall(Face::YMin, [T::zero(); 3])
-            .with_wall(Face::YMax, [T::zero(); 3]);
-        let mut sim = Simulation::new(Grid::new_2d(NX, h)?, collision)
-            .with_force(UniformForce([T::c(force), T::zero(), T::zero()]))
-            .with_halo(walls)
-            .with_kernel(self.kernel);
-        let profile = |sim: &Simulation<L, T, C, UniformForce<T>, DomainWalls<T>>| -> Vec<f64> {
-            (0..h)
-                .map(|y| sim.macroscopic(NX / 2, y, 0).1[0].f64())
-                .collect()
+        let u_max = match self.drive {
+            Drive::Body => U_MAX,
+            Drive::Pressure => U_MAX_PRESSURE,
         };
+        // Pressure gradient (or force density) G = 8 nu u_max / H^2 gives u = G y (H - y) / (2 nu).
+        let gradient = 8.0 * nu * u_max / (h * h) as f64;
         let analytic: Vec<f64> = (0..h)
             .map(|j| {
                 let y = j as f64 + 0.5;
-                force / (2.0 * nu) * y * (h as f64 - y)
+                gradient / (2.0 * nu) * y * (h as f64 - y)
             })
             .collect();
-        // Slowest mode decays like exp(-nu (pi/H)^2 t): allow 60 e-foldings.
-        let max_steps =
-            ((60.0 * (h * h) as f64 / (nu * std::f64::consts::PI.powi(2))) as u64).max(1000);
+        // Slowest mode decays like exp(-nu (pi/H)^2 t): allow 60 e-foldings (more with a long channel).
+        let length_factor = if self.drive == Drive::Pressure {
+            4.0
+        } else {
+            1.0
+        };
+        let max_steps = ((60.0 * length_factor * (h * h) as f64
+            / (nu * std::f64::consts::PI.powi(2))) as u64)
+            .max(1000);
         let tol = steady_tolerance::<T>();
-        let (mut steps, mut wall, mut residual) = (0u64, 0.0, f64::INFINITY);
-        let mut failure = None;
-        let mut previous = profile(&sim);
-        while steps < max_steps {
-            let timed = run_checked(&mut sim, 100);
-            steps += timed.steps;
-            wall += timed.wall_seconds;
-            if let Some(e) = timed.failure {
-                failure = Some(failure_json(&e));
-                break;
+        let walls = DomainSides::periodic()
+            .with_wall(Face::YMin, [T::zero(); 3])
+            .with_wall(Face::YMax, [T::zero(); 3]);
+        let steady = match self.drive {
+            Drive::Body => {
+                let mut sim = Simulation::new(Grid::new_2d(NX, h)?, collision)
+                    .with_force(UniformForce([T::c(gradient), T::zero(), T::zero()]))
+                    .with_halo(walls)
+                    .with_kernel(self.kernel);
+                let probe =
+                    |sim: &Simulation<L, T, C, UniformForce<T>, DomainSides<T>>| -> Vec<f64> {
+                        (0..h)
+                            .map(|y| sim.macroscopic(NX / 2, y, 0).1[0].f64())
+                            .collect()
+                    };
+                run_to_steady(&mut sim, probe, 100, tol, max_steps, None)
             }
-            let current = profile(&sim);
-            let change: f64 = current
-                .iter()
-                .zip(&previous)
-                .map(|(a, b)| (a - b).powi(2))
-                .sum();
-            let norm: f64 = current.iter().map(|a| a * a).sum();
-            residual = (change / norm.max(1e-300)).sqrt();
-            previous = current;
-            if residual < tol {
-                break;
+            Drive::Pressure => {
+                let nx = 2 * h + 1;
+                // cs^2 (rho_in - rho_out) / (nx - 1) = G between the inlet and outlet nodes.
+                let drho = 3.0 * gradient * (nx - 1) as f64;
+                let sides = walls
+                    .with(Face::XMin, Side::Pressure(T::c(1.0 + 0.5 * drho)))
+                    .with(Face::XMax, Side::Pressure(T::c(1.0 - 0.5 * drho)));
+                let mut sim = Simulation::new(Grid::new_2d(nx, h)?, collision)
+                    .with_halo(sides)
+                    .with_kernel(self.kernel);
+                let probe =
+                    |sim: &Simulation<L, T, C, lbm_core::NoForce, DomainSides<T>>| -> Vec<f64> {
+                        (0..h)
+                            .map(|y| sim.macroscopic(h, y, 0).1[0].f64())
+                            .collect()
+                    };
+                run_to_steady(&mut sim, probe, 100, tol, max_steps, None)
             }
-        }
-        let num: f64 = previous
-            .iter()
-            .zip(&analytic)
-            .map(|(a, b)| (a - b).powi(2))
-            .sum();
-        let den: f64 = analytic.iter().map(|b| b * b).sum();
+        };
         Ok(PoiseuilleRun {
             n: h,
-            steps,
-            wall_seconds: wall,
-            l2_velocity: if failure.is_some() {
+            steps: steady.steps,
+            wall_seconds: steady.wall_seconds,
+            l2_velocity: if steady.failure.is_some() {
                 f64::NAN
             } else {
-                (num / den).sqrt()
+                relative_l2(&steady.probe, &analytic)
             },
-            residual,
-            failure,
+            residual: steady.residual,
+            failure: steady.failure,
         })
     }
 }
@@ -149,14 +170,12 @@ pub fn report(
     convergence: bool,
     exact: bool,
     precision_eps: f64,
+    cells: impl Fn(usize) -> f64,
 ) -> Report {
     let stable = runs.iter().all(|r| r.failure.is_none());
     let steps: u64 = runs.iter().map(|r| r.steps).sum();
     let wall: f64 = runs.iter().map(|r| r.wall_seconds).sum();
-    let updates: f64 = runs
-        .iter()
-        .map(|r| (NX * r.n) as f64 * r.steps as f64)
-        .sum();
+    let updates: f64 = runs.iter().map(|r| cells(r.n) * r.steps as f64).sum();
     let last = runs.last().expect("at least one run");
     let mut error = std::collections::BTreeMap::new();
     let mut tolerance = std::collections::BTreeMap::new();

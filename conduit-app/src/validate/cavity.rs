@@ -1,0 +1,193 @@
+//! Lid-driven square cavity against Ghia, Ghia & Shin (1982).
+//!
+//! N x N cells, resting halfway bounce-back walls, the top wall moving at U = 0.1 (Ma 0.17) by
+//! Ladd's moving-wall term; Re = U N / nu sets tau. Run to a steady state: the relative L2 change of
+//! both centreline profiles over 500 steps below 1e-7. Then u / U along the vertical centreline and
+//! v / U along the horizontal one are interpolated linearly (between nodes at (j + 1/2) / N, and the
+//! wall values) at Ghia's 17 points, and the largest absolute differences are reported.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use lbm_boundaries::{DomainSides, Face};
+use lbm_core::{Collision, Grid, Kernel, Lattice, Real, Simulation};
+use serde_json::json;
+
+use super::{blank_report, run_to_steady};
+use crate::dispatch::Job;
+use crate::report::Report;
+
+/// Reference cited in the report.
+pub const REFERENCE: &str = "Ghia, Ghia & Shin (1982), J. Comput. Phys. 48:387-411, Tables I and II (u on x = 0.5, v on y = 0.5)";
+/// Lid velocity, lattice units.
+pub const U_LID: f64 = 0.1;
+/// Reynolds numbers Ghia tabulates here.
+pub const GHIA_RE: [u32; 3] = [100, 400, 1000];
+
+const GHIA_U: &str = include_str!("../../data/ghia1982_u_vertical_centerline.csv");
+const GHIA_V: &str = include_str!("../../data/ghia1982_v_horizontal_centerline.csv");
+
+/// Ghia's points `(coordinate, value)` for `re` from one of the two tables.
+pub fn ghia_table(table: &str, re: u32) -> Option<Vec<(f64, f64)>> {
+    let column = GHIA_RE.iter().position(|&r| r == re)? + 2;
+    let rows = table
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.starts_with("grid"))
+        .filter_map(|l| {
+            let cols: Vec<f64> = l.split(',').filter_map(|c| c.trim().parse().ok()).collect();
+            (cols.len() > column).then(|| (cols[1], cols[column]))
+        })
+        .collect();
+    Some(rows)
+}
+
+/// Linear interpolation of node values at (k + 1/2) / n with wall values at 0 and 1.
+pub fn interpolate(nodes: &[f64], low_wall: f64, high_wall: f64, s: f64) -> f64 {
+    let n = nodes.len();
+    let pos = s * n as f64 - 0.5; // in node units
+    if pos <= 0.0 {
+        let t = (s * n as f64) / 0.5;
+        return low_wall + (nodes[0] - low_wall) * t.clamp(0.0, 1.0);
+    }
+    if pos >= (n - 1) as f64 {
+        let t = ((1.0 - s) * n as f64) / 0.5;
+        return high_wall + (nodes[n - 1] - high_wall) * t.clamp(0.0, 1.0);
+    }
+    let k = pos.floor() as usize;
+    let t = pos - k as f64;
+    nodes[k] * (1.0 - t) + nodes[k + 1] * t
+}
+
+/// The cavity job.
+pub struct Cavity {
+    /// Cells per side.
+    pub n: usize,
+    /// Reynolds number.
+    pub re: f64,
+    /// Code path.
+    pub kernel: Kernel,
+    /// Where to write the centreline profiles.
+    pub out: Option<PathBuf>,
+}
+
+/// The relaxation time giving Reynolds number `re` on an `n` cavity with the lid at [`U_LID`].
+pub fn tau_for(re: f64, n: usize) -> f64 {
+    3.0 * U_LID * n as f64 / re + 0.5
+}
+
+impl Job for Cavity {
+    type Output = Report;
+
+    fn run<L: Lattice, T: Real, C: Collision<L, T> + Clone>(self, collision: C) -> Result<Report> {
+        anyhow::ensure!(L::D == 2, "the cavity case runs on d2q9");
+        let n = self.n;
+        let sides =
+            DomainSides::closed_box().with_wall(Face::YMax, [T::c(U_LID), T::zero(), T::zero()]);
+        let mut sim = Simulation::new(Grid::new_2d(n, n)?, collision)
+            .with_halo(sides)
+            .with_kernel(self.kernel);
+        let mid = n / 2;
+        // Centrelines through node column/row `mid` (exactly x = 0.5 when n is odd).
+        let probe = |sim: &Simulation<L, T, C, lbm_core::NoForce, DomainSides<T>>| -> Vec<f64> {
+            let mut v: Vec<f64> = (0..n)
+                .map(|y| sim.macroscopic(mid, y, 0).1[0].f64())
+                .collect();
+            v.extend((0..n).map(|x| sim.macroscopic(x, mid, 0).1[1].f64()));
+            v
+        };
+        let nu = (sim.collision().relaxation_time().f64() - 0.5) / 3.0;
+        // A few hundred lid-passage times, and a few viscous times, bound the run.
+        let max_steps =
+            ((2000.0 * n as f64 / U_LID) as u64).max((20.0 * (n * n) as f64 / nu) as u64);
+        let steady = run_to_steady(&mut sim, probe, 500, 1e-7, max_steps.min(3_000_000), None);
+        let u: Vec<f64> = steady.probe[..n].iter().map(|v| v / U_LID).collect();
+        let v: Vec<f64> = steady.probe[n..].iter().map(|v| v / U_LID).collect();
+        let mut report = blank_report("cavity", "d2q9", n, REFERENCE);
+        report.steps = steady.steps;
+        report.wall_seconds = steady.wall_seconds;
+        report.mlups = (n * n) as f64 * steady.steps as f64 / steady.wall_seconds.max(1e-12) / 1e6;
+        report.stable = steady.failure.is_none();
+        report
+            .error
+            .insert("steady_residual".into(), steady.residual);
+        let re_int = self.re.round() as u32;
+        let mut details = json!({
+            "re": self.re, "u_lid": U_LID, "tau": sim.collision().relaxation_time().f64(),
+            "steady_tolerance": 1e-7, "steady_interval": 500, "health_failure": steady.failure,
+        });
+        if (self.re - re_int as f64).abs() < 1e-9
+            && let (Some(gu), Some(gv)) = (ghia_table(GHIA_U, re_int), ghia_table(GHIA_V, re_int))
+        {
+            let du = gu
+                .iter()
+                .map(|&(y, ug)| (interpolate(&u, 0.0, 1.0, y) - ug).abs())
+                .fold(0.0, f64::max);
+            let dv = gv
+                .iter()
+                .map(|&(x, vg)| (interpolate(&v, 0.0, 0.0, x) - vg).abs())
+                .fold(0.0, f64::max);
+            let tol = if re_int >= 1000 { 0.03 } else { 0.02 };
+            report.error.insert(
+                "max_du_ghia".into(),
+                if report.stable { du } else { f64::NAN },
+            );
+            report.error.insert(
+                "max_dv_ghia".into(),
+                if report.stable { dv } else { f64::NAN },
+            );
+            report.tolerance.insert("max_du_ghia".into(), tol);
+            report.tolerance.insert("max_dv_ghia".into(), tol);
+            details["ghia_points"] = gu.len().into();
+        } else {
+            details["note"] =
+                "Ghia tabulates Re 100, 400, 1000 only: no reference comparison".into();
+        }
+        report.details = details;
+        if let Some(dir) = &self.out {
+            std::fs::create_dir_all(dir)
+                .with_context(|| format!("cannot create {}", dir.display()))?;
+            let mut cu = String::from("y,u\n");
+            let mut cv = String::from("x,v\n");
+            for k in 0..n {
+                let s = (k as f64 + 0.5) / n as f64;
+                cu.push_str(&format!("{s},{}\n", u[k]));
+                cv.push_str(&format!("{s},{}\n", v[k]));
+            }
+            let write = |name: &str, body: &str| -> Result<()> {
+                let path = dir.join(name);
+                std::fs::write(&path, body)
+                    .with_context(|| format!("cannot write {}", path.display()))
+            };
+            write("u_vertical_centerline.csv", &cu)?;
+            write("v_horizontal_centerline.csv", &cv)?;
+        }
+        Ok(report)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ghia_tables_have_17_points_with_wall_values() {
+        for re in GHIA_RE {
+            let u = ghia_table(GHIA_U, re).unwrap();
+            let v = ghia_table(GHIA_V, re).unwrap();
+            assert_eq!(u.len(), 17);
+            assert_eq!(v.len(), 17);
+            let top = u.iter().find(|(y, _)| *y == 1.0).unwrap();
+            assert_eq!(top.1, 1.0);
+        }
+        assert!(ghia_table(GHIA_U, 123).is_none());
+    }
+
+    #[test]
+    fn interpolation_hits_nodes_and_walls() {
+        let nodes = [1.0, 2.0, 3.0, 4.0];
+        assert_eq!(interpolate(&nodes, 0.0, 10.0, 0.125), 1.0);
+        assert_eq!(interpolate(&nodes, 0.0, 10.0, 0.25), 1.5);
+        assert_eq!(interpolate(&nodes, 0.0, 10.0, 0.0), 0.0);
+        assert_eq!(interpolate(&nodes, 0.0, 10.0, 1.0), 10.0);
+    }
+}

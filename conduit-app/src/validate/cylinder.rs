@@ -1,0 +1,226 @@
+//! Flow past a cylinder in a channel: Schaefer & Turek (1996), cases 2D-1 (steady, Re 20) and
+//! 2D-2 (periodic, Re 100).
+//!
+//! Channel 2.2 x 0.41, cylinder D = 0.1 centred at (0.2, 0.2), D = n cells (so the channel is
+//! 22 n x round(4.1 n) cells, exactly 4.1 n for n a multiple of 10). Parabolic Zou-He inlet ramped
+//! over one flow-through of the cylinder region, halfway bounce-back walls and a staircase cylinder
+//! with momentum-exchange forces. Lattice peak inlet velocity 0.075 (Ma 0.13). The outlet is the
+//! do-nothing condition of the paper (zero normal stress, p = p0) imposed as a Zou-He pressure side
+//! with rho = 1: a zero-gradient copy (`Side::Outflow`) behind a velocity inlet has no pressure
+//! reference and lets the mean density drift (measured: +50% over 40k steps at n = 10).
+//! cD = 2 F_x / (rho U_mean^2 D), cL = 2 F_y / (rho U_mean^2 D), dp = p(0.15, 0.2) - p(0.25, 0.2) in
+//! the paper's units (rho = 1, U_max = 0.3 or 1.5), with p read at the nearest fluid nodes in front
+//! of and behind the cylinder. St = D f / U_mean from the period of the lift.
+
+use anyhow::Result;
+use lbm_boundaries::{Boundaries, DomainSides, Face, Obstacle, Profile, Shape, Side, Solid};
+use lbm_core::flags::kind;
+use lbm_core::{CellFlags, Collision, Grid, Kernel, Lattice, Real, Simulation};
+use serde_json::json;
+
+use super::{blank_report, run_to_steady};
+use crate::dispatch::Job;
+use crate::report::Report;
+
+/// Reference cited in the report.
+pub const REFERENCE: &str = "Schaefer & Turek (1996), Notes Numer. Fluid Mech. 52:547-566, cases 2D-1 and 2D-2 (bounds as in refdata/schaefer_turek_1996_2d1.csv)";
+/// Peak inlet velocity, lattice units.
+pub const U_PEAK: f64 = 0.075;
+
+/// Which benchmark case.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum CylinderCase {
+    /// Steady, Re 20 (U_max = 0.3).
+    #[value(name = "2d-1")]
+    Steady,
+    /// Periodic vortex shedding, Re 100 (U_max = 1.5).
+    #[value(name = "2d-2")]
+    Periodic,
+}
+
+impl CylinderCase {
+    /// Reynolds number U_mean D / nu.
+    pub fn reynolds(self) -> f64 {
+        match self {
+            CylinderCase::Steady => 20.0,
+            CylinderCase::Periodic => 100.0,
+        }
+    }
+    /// Peak inflow velocity in the paper's units.
+    pub fn physical_peak(self) -> f64 {
+        match self {
+            CylinderCase::Steady => 0.3,
+            CylinderCase::Periodic => 1.5,
+        }
+    }
+}
+
+/// The relaxation time of `case` at `n` cells per diameter.
+pub fn tau_for(case: CylinderCase, n: usize) -> f64 {
+    let u_mean = 2.0 / 3.0 * U_PEAK;
+    3.0 * u_mean * n as f64 / case.reynolds() + 0.5
+}
+
+/// The cylinder job.
+pub struct Cylinder {
+    /// Case.
+    pub case: CylinderCase,
+    /// Cells per diameter.
+    pub n: usize,
+    /// Code path.
+    pub kernel: Kernel,
+}
+
+impl Job for Cylinder {
+    type Output = Report;
+
+    fn run<L: Lattice, T: Real, C: Collision<L, T> + Clone>(self, collision: C) -> Result<Report> {
+        anyhow::ensure!(L::D == 2, "the cylinder case runs on d2q9");
+        let n = self.n;
+        let (nx, ny) = (22 * n, (4.1 * n as f64).round() as usize);
+        let grid = Grid::new_2d(nx, ny)?;
+        let centre = [2.0 * n as f64, 2.0 * n as f64];
+        let mut flags = CellFlags::new(grid);
+        Solid::Circle {
+            center: centre,
+            radius: 0.5 * n as f64,
+        }
+        .mark(&mut flags, kind::WALL);
+        let u_mean = 2.0 / 3.0 * U_PEAK;
+        let flow_through = (4.0 * n as f64 / u_mean) as u64;
+        let sides = DomainSides::periodic()
+            .with_wall(Face::YMin, [T::zero(); 3])
+            .with_wall(Face::YMax, [T::zero(); 3])
+            .with(
+                Face::XMin,
+                Side::Velocity(Profile::new(Shape::Parabolic, U_PEAK).ramped(flow_through)),
+            )
+            .with(Face::XMax, Side::Pressure(T::one()));
+        let sim = Simulation::new(grid, collision).with_kernel(self.kernel);
+        let obstacle = Obstacle::from_flags(
+            &flags,
+            sim.populations(),
+            kind::WALL,
+            [centre[0], centre[1], 0.0],
+        );
+        let mut sim = sim.with_halo(Boundaries::new(sides).with_obstacle(obstacle));
+        let coefficient = 2.0 / (u_mean * u_mean * n as f64);
+        type Sim<L, T, C> = Simulation<L, T, C, lbm_core::NoForce, Boundaries<T>>;
+        let coefficients = |sim: &Sim<L, T, C>| -> Vec<f64> {
+            let f = sim.halo().obstacles[0].force();
+            vec![f[0] * coefficient, f[1] * coefficient]
+        };
+        // Pressure difference between the nearest fluid nodes in front of and behind the cylinder.
+        let front = (centre[0] - 0.5 * n as f64 - 0.5).floor() as usize;
+        let back = (centre[0] + 0.5 * n as f64 + 0.5).floor() as usize;
+        let row = centre[1] as usize;
+        let dp = |sim: &Sim<L, T, C>| -> f64 {
+            let rho = |x: usize| {
+                0.5 * (sim.macroscopic(x, row - 1, 0).0.f64() + sim.macroscopic(x, row, 0).0.f64())
+            };
+            let scale = (self.case.physical_peak() / U_PEAK).powi(2);
+            (rho(front) - rho(back)) / 3.0 * scale
+        };
+        let mut report = blank_report(
+            match self.case {
+                CylinderCase::Steady => "cylinder-2d-1",
+                CylinderCase::Periodic => "cylinder-2d-2",
+            },
+            "d2q9",
+            n,
+            REFERENCE,
+        );
+        let tau = sim.collision().relaxation_time().f64();
+        let mut details = json!({
+            "nx": nx, "ny": ny, "tau": tau, "u_peak": U_PEAK, "links": sim.halo().obstacles[0].link_count(),
+            "dp_front_node_x": front, "dp_back_node_x": back,
+        });
+        match self.case {
+            CylinderCase::Steady => {
+                let steady = run_to_steady(
+                    &mut sim,
+                    coefficients,
+                    500,
+                    1e-7,
+                    100 * flow_through,
+                    Some(&flags),
+                );
+                let (cd, cl) = (steady.probe[0], steady.probe[1]);
+                report.steps = steady.steps;
+                report.wall_seconds = steady.wall_seconds;
+                report.stable = steady.failure.is_none();
+                report.error.insert("cd".into(), cd);
+                report.error.insert("cl".into(), cl);
+                report.error.insert("dp".into(), dp(&sim));
+                report
+                    .error
+                    .insert("steady_residual".into(), steady.residual);
+                report.tolerance.insert("cd_min".into(), 5.50);
+                report.tolerance.insert("cd_max".into(), 5.65);
+                details["published_bounds"] =
+                    json!({ "cd": [5.57, 5.59], "cl": [0.0104, 0.0110], "dp": [0.1172, 0.1176] });
+                details["health_failure"] = steady.failure.into();
+            }
+            CylinderCase::Periodic => {
+                // Physical time T = steps * dt with dt = dx U_PEAK / U_max, dx = 0.1 / n.
+                let steps_per_second = self.case.physical_peak() / U_PEAK * n as f64 / 0.1;
+                let total = (16.0 * steps_per_second) as u64;
+                let measure_from = (8.0 * steps_per_second) as u64;
+                let mut history: Vec<(u64, f64, f64)> = Vec::new();
+                let start = std::time::Instant::now();
+                let mut failure = None;
+                for step in 0..total {
+                    sim.step();
+                    if step % 50 == 0
+                        && let Err(e) =
+                            sim.health_fluid(lbm_core::health::DEFAULT_MACH_LIMIT, &flags)
+                    {
+                        failure = Some(super::failure_json(&e));
+                        break;
+                    }
+                    if step >= measure_from {
+                        let c = coefficients(&sim);
+                        history.push((step, c[0], c[1]));
+                    }
+                }
+                report.wall_seconds = start.elapsed().as_secs_f64();
+                report.steps = sim.time();
+                report.stable = failure.is_none();
+                let cd_max = history
+                    .iter()
+                    .map(|h| h.1)
+                    .fold(f64::NEG_INFINITY, f64::max);
+                let cl_max = history
+                    .iter()
+                    .map(|h| h.2)
+                    .fold(f64::NEG_INFINITY, f64::max);
+                // Upward zero crossings of the lift give its period.
+                let crossings: Vec<f64> = history
+                    .windows(2)
+                    .filter(|w| w[0].2 < 0.0 && w[1].2 >= 0.0)
+                    .map(|w| w[0].0 as f64 + w[0].2 / (w[0].2 - w[1].2))
+                    .collect();
+                let strouhal = if crossings.len() >= 2 {
+                    let period_steps = (crossings[crossings.len() - 1] - crossings[0])
+                        / (crossings.len() - 1) as f64;
+                    let frequency = steps_per_second / period_steps;
+                    0.1 * frequency / (2.0 / 3.0 * self.case.physical_peak())
+                } else {
+                    f64::NAN
+                };
+                report.error.insert("cd_max".into(), cd_max);
+                report.error.insert("cl_max".into(), cl_max);
+                report.error.insert("strouhal".into(), strouhal);
+                report.tolerance.insert("strouhal_min".into(), 0.28);
+                report.tolerance.insert("strouhal_max".into(), 0.32);
+                details["published_bounds"] = json!({ "cd_max": [3.22, 3.24], "cl_max": [0.99, 1.01], "strouhal": [0.295, 0.305] });
+                details["lift_periods_measured"] = (crossings.len().saturating_sub(1)).into();
+                details["health_failure"] = failure.into();
+            }
+        }
+        report.mlups =
+            (nx * ny) as f64 * report.steps as f64 / report.wall_seconds.max(1e-12) / 1e6;
+        report.details = details;
+        Ok(report)
+    }
+}

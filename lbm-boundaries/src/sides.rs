@@ -1,0 +1,344 @@
+//! The six sides of a box domain: periodic, (moving) wall, Zou-He velocity or pressure, outflow.
+//!
+//! Every rule is applied before the fused pull, by writing into the halo exactly the populations
+//! the boundary nodes will pull:
+//! - Wall (halfway bounce-back, Ladd 1994 for a moving wall): the wall sits halfway between the last
+//!   node and the halo; the halo receives f_i = f*_opp(i)(x_b) + 2 w_i rho0 (c_i . u_w) / cs^2,
+//!   rho0 = 1, for each c_i pointing into the fluid.
+//! - Velocity / pressure (Zou & He 1997, D2Q9): the boundary node lies on the side's first node
+//!   layer; from the populations it will pull from inside, the unknown ones are computed so that it
+//!   gets the prescribed velocity (or density, with zero tangential velocity), and written to the
+//!   halo.
+//! - Outflow (do-nothing, zero normal gradient): the unknown populations are those the next node
+//!   inside pulls in the same directions.
+//!
+//! Order and corners: periodic copies first, then walls, then Zou-He and outflow sides, so that
+//! these read wall-filled halo values. A Zou-He node at the end of its side that touches a
+//! non-periodic neighbouring side is a corner: it is treated as a resting wall node (its unknown
+//! populations bounce back), which is no-slip at the corner, where a wall meets the inlet or
+//! outlet and the profile vanishes anyway.
+
+use lbm_core::{Lattice, Populations, Real};
+
+use crate::profile::Profile;
+
+/// One of the six sides of the domain.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Face {
+    /// x = 0 side (inlet of a channel).
+    XMin,
+    /// x = nx side (outlet of a channel).
+    XMax,
+    /// y = 0 side (bottom).
+    YMin,
+    /// y = ny side (top).
+    YMax,
+    /// z = 0 side (3D only).
+    ZMin,
+    /// z = nz side (3D only).
+    ZMax,
+}
+
+impl Face {
+    /// All faces, in the order rules are applied within a kind.
+    pub const ALL: [Face; 6] = [
+        Face::XMin,
+        Face::XMax,
+        Face::YMin,
+        Face::YMax,
+        Face::ZMin,
+        Face::ZMax,
+    ];
+
+    fn slot(self) -> usize {
+        self as usize
+    }
+    /// Axis normal to the face (0 = x, 1 = y, 2 = z).
+    pub fn axis(self) -> usize {
+        self.slot() / 2
+    }
+    /// +1 if the fluid lies in the +axis direction from this face, -1 otherwise.
+    pub fn inward(self) -> i32 {
+        if self.slot().is_multiple_of(2) { 1 } else { -1 }
+    }
+    fn from_axis(axis: usize, low: bool) -> Face {
+        Face::ALL[2 * axis + usize::from(!low)]
+    }
+}
+
+/// What a side of the domain is.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Side<T> {
+    /// Wraps around to the opposite side.
+    Periodic,
+    /// Halfway bounce-back wall moving with the given velocity (lattice units, tangential).
+    Wall([T; 3]),
+    /// Zou-He velocity inlet with a profile normal to the side (D2Q9).
+    Velocity(Profile),
+    /// Zou-He pressure boundary holding density rho (p = rho / 3), zero tangential velocity (D2Q9).
+    Pressure(T),
+    /// Do-nothing outflow: zero normal gradient of the incoming populations.
+    Outflow,
+}
+
+/// The six sides of a box domain: periodic by default.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DomainSides<T> {
+    sides: [Side<T>; 6],
+}
+
+impl<T: Real> Default for DomainSides<T> {
+    fn default() -> Self {
+        Self::periodic()
+    }
+}
+
+impl<T: Real> DomainSides<T> {
+    /// All sides periodic.
+    pub fn periodic() -> Self {
+        Self {
+            sides: [Side::Periodic; 6],
+        }
+    }
+
+    /// All sides resting walls (a closed box).
+    pub fn closed_box() -> Self {
+        Self {
+            sides: [Side::Wall([T::zero(); 3]); 6],
+        }
+    }
+
+    /// Sets what `face` is.
+    pub fn with(mut self, face: Face, side: Side<T>) -> Self {
+        self.sides[face.slot()] = side;
+        self
+    }
+
+    /// Makes `face` a wall moving with `velocity` (zeros for a resting wall).
+    pub fn with_wall(self, face: Face, velocity: [T; 3]) -> Self {
+        self.with(face, Side::Wall(velocity))
+    }
+
+    /// What side `face` is.
+    pub fn side(&self, face: Face) -> Side<T> {
+        self.sides[face.slot()]
+    }
+
+    /// Whether every Zou-He side is on a D2Q9 lattice (the only one the formulas here cover).
+    pub fn supported_on<L: Lattice>(&self) -> bool {
+        let zou_he = self
+            .sides
+            .iter()
+            .any(|s| matches!(s, Side::Velocity(_) | Side::Pressure(_)));
+        !zou_he || (L::D == 2 && L::Q == 9)
+    }
+
+    /// Applies every side to the halo of `f` at step `time`.
+    pub fn fill<L: Lattice>(&self, f: &mut Populations<L, T>, time: u64) {
+        f.wrap_x();
+        f.wrap_y();
+        f.wrap_z();
+        for face in Face::ALL {
+            if face.axis() >= L::D {
+                continue;
+            }
+            if let Side::Wall(u) = self.side(face) {
+                self.fill_wall(f, face, u);
+            }
+        }
+        for face in Face::ALL {
+            if face.axis() >= L::D {
+                continue;
+            }
+            match self.side(face) {
+                Side::Velocity(profile) => {
+                    self.fill_zou_he(f, face, ZouHe::Velocity(profile, time))
+                }
+                Side::Pressure(rho) => self.fill_zou_he(f, face, ZouHe::Pressure(rho.f64())),
+                Side::Outflow => self.fill_outflow(f, face),
+                Side::Periodic | Side::Wall(_) => {}
+            }
+        }
+    }
+
+    /// Visits every node of the first layer inside `face` (interior coordinates).
+    fn for_each_node(grid: &lbm_core::Grid, face: Face, mut visit: impl FnMut([usize; 3])) {
+        let n = [grid.nx(), grid.ny(), grid.nz()];
+        let axis = face.axis();
+        let layer = if face.inward() > 0 { 0 } else { n[axis] - 1 };
+        let (a1, a2) = match axis {
+            0 => (1, 2),
+            1 => (0, 2),
+            _ => (0, 1),
+        };
+        for p in 0..n[a1] {
+            for q in 0..n[a2] {
+                let mut cell = [0usize; 3];
+                cell[axis] = layer;
+                cell[a1] = p;
+                cell[a2] = q;
+                visit(cell);
+            }
+        }
+    }
+
+    fn fill_wall<L: Lattice>(&self, f: &mut Populations<L, T>, face: Face, wall: [T; 3]) {
+        let (axis, inward) = (face.axis(), face.inward());
+        let moving: Vec<(usize, T)> = (0..L::Q)
+            .filter(|&i| L::C[i][axis] == inward)
+            .map(|i| {
+                let cu: f64 = (0..L::D).map(|a| L::C[i][a] as f64 * wall[a].f64()).sum();
+                (i, T::c(2.0 * L::W[i] * cu / L::CS2))
+            })
+            .collect();
+        let grid = *f.grid();
+        Self::for_each_node(&grid, face, |cell| {
+            for &(i, ladd) in &moving {
+                let value = own(f, L::OPPOSITE[i], cell) + ladd;
+                set_ghost(f, i, cell, value);
+            }
+        });
+    }
+
+    /// Whether the node at tangential position `p` on `face` touches a non-periodic side.
+    fn is_corner<L: Lattice>(&self, grid: &lbm_core::Grid, face: Face, cell: [usize; 3]) -> bool {
+        let n = [grid.nx(), grid.ny(), grid.nz()];
+        (0..L::D).filter(|&a| a != face.axis()).any(|a| {
+            (cell[a] == 0 && self.side(Face::from_axis(a, true)) != Side::Periodic)
+                || (cell[a] == n[a] - 1 && self.side(Face::from_axis(a, false)) != Side::Periodic)
+        })
+    }
+
+    fn fill_zou_he<L: Lattice>(&self, f: &mut Populations<L, T>, face: Face, rule: ZouHe) {
+        assert!(
+            L::D == 2 && L::Q == 9,
+            "Zou-He sides are implemented for D2Q9 only (check DomainSides::supported_on)"
+        );
+        let grid = *f.grid();
+        let (axis, inward) = (face.axis(), face.inward());
+        let tangential = 1 - axis;
+        let height = [grid.nx(), grid.ny()][tangential] as f64;
+        let mut normal = [0i32; 3];
+        normal[axis] = inward;
+        Self::for_each_node(&grid, face, |cell| {
+            let unknown = |i: usize| L::C[i][axis] == inward;
+            if self.is_corner::<L>(&grid, face, cell) {
+                for i in (0..L::Q).filter(|&i| unknown(i)) {
+                    let value = own(f, L::OPPOSITE[i], cell);
+                    set_ghost(f, i, cell, value);
+                }
+                return;
+            }
+            // Known populations: pulled from inside or along the side.
+            let mut known = [0.0f64; 9];
+            for (i, k) in known.iter_mut().enumerate() {
+                *k = pulled(f, i, cell).f64();
+            }
+            let pulled_f = |i: usize| known[i];
+            let c_n = |i: usize| L::C[i][axis] * inward;
+            let mut tangent_sum = 0.0; // sum over c.n = 0 (rest included)
+            let mut outgoing = 0.0; // sum over c.n < 0
+            for i in 0..L::Q {
+                match c_n(i) {
+                    0 => tangent_sum += pulled_f(i),
+                    -1 => outgoing += pulled_f(i),
+                    _ => {}
+                }
+            }
+            let (rho, u) = match rule {
+                ZouHe::Velocity(profile, time) => {
+                    let s = cell[tangential] as f64 + 0.5;
+                    let un = profile.velocity(s, height, time);
+                    let rho = (tangent_sum + 2.0 * outgoing) / (1.0 - un);
+                    let mut u = [0.0; 3];
+                    u[axis] = un * inward as f64;
+                    (rho, u)
+                }
+                ZouHe::Pressure(rho) => {
+                    let un = 1.0 - (tangent_sum + 2.0 * outgoing) / rho;
+                    let mut u = [0.0; 3];
+                    u[axis] = un * inward as f64;
+                    (rho, u)
+                }
+            };
+            let u_n = u[axis] * inward as f64;
+            for i in (0..L::Q).filter(|&i| unknown(i)) {
+                let opp = pulled_f(L::OPPOSITE[i]);
+                let t = [L::C[i][0] - normal[0], L::C[i][1] - normal[1], 0];
+                let value = if t == [0, 0, 0] {
+                    opp + 2.0 / 3.0 * rho * u_n
+                } else {
+                    let u_t: f64 = (0..2).map(|a| t[a] as f64 * u[a]).sum();
+                    let along: f64 = (0..L::Q)
+                        .filter(|&j| c_n(j) == 0)
+                        .map(|j| {
+                            let ct: i32 = (0..2).map(|a| L::C[j][a] * t[a]).sum();
+                            ct as f64 * pulled_f(j)
+                        })
+                        .sum();
+                    opp + rho * u_n / 6.0 + 0.5 * rho * u_t - 0.5 * along
+                };
+                set_ghost(f, i, cell, T::c(value));
+            }
+        });
+    }
+
+    fn fill_outflow<L: Lattice>(&self, f: &mut Populations<L, T>, face: Face) {
+        let grid = *f.grid();
+        let (axis, inward) = (face.axis(), face.inward());
+        Self::for_each_node(&grid, face, |cell| {
+            let mut inner = cell;
+            inner[axis] = (cell[axis] as i64 + inward as i64) as usize;
+            for i in (0..L::Q).filter(|&i| L::C[i][axis] == inward) {
+                let value = pulled(f, i, inner);
+                set_ghost(f, i, cell, value);
+            }
+        });
+    }
+}
+
+#[derive(Clone, Copy)]
+enum ZouHe {
+    Velocity(Profile, u64),
+    Pressure(f64),
+}
+
+/// Halo coordinates (x, line) of the cell `cell - c_i`.
+fn source<L: Lattice, T: Real>(
+    f: &Populations<L, T>,
+    i: usize,
+    cell: [usize; 3],
+) -> (usize, usize) {
+    let c = L::C[i];
+    let xt = (cell[0] as i64 + 1 - c[0] as i64) as usize;
+    let yt = (cell[1] as i64 + 1 - c[1] as i64) as usize;
+    let zt = if L::D == 3 {
+        (cell[2] as i64 + 1 - c[2] as i64) as usize
+    } else {
+        0
+    };
+    (xt, f.grid().line_total(yt, zt))
+}
+
+/// Population `i` the node `cell` will pull (post-collision value at `cell - c_i`).
+pub(crate) fn pulled<L: Lattice, T: Real>(f: &Populations<L, T>, i: usize, cell: [usize; 3]) -> T {
+    let (xt, r) = source(f, i, cell);
+    f.data()[f.index(i, xt, r)]
+}
+
+/// Writes the value node `cell` will pull as population `i`.
+pub(crate) fn set_ghost<L: Lattice, T: Real>(
+    f: &mut Populations<L, T>,
+    i: usize,
+    cell: [usize; 3],
+    value: T,
+) {
+    let (xt, r) = source(f, i, cell);
+    let k = f.index(i, xt, r);
+    f.data_mut()[k] = value;
+}
+
+/// The node's own post-collision population `i`.
+fn own<L: Lattice, T: Real>(f: &Populations<L, T>, i: usize, cell: [usize; 3]) -> T {
+    f.get(i, cell[0], cell[1], cell[2])
+}

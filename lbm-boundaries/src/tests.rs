@@ -1,0 +1,212 @@
+//! Unit tests of the boundary rules on small domains.
+
+use lbm_core::flags::kind;
+use lbm_core::{Bgk, CellFlags, D2Q9, D3Q19, Grid, Lattice, Populations, Simulation, Trt};
+use proptest::prelude::*;
+
+use crate::{Boundaries, DomainSides, Face, Obstacle, Profile, Shape, Side, Solid};
+
+fn noisy(p: &mut Populations<D2Q9, f64>, seed: u64) {
+    let mut state = seed
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(1442695040888963407);
+    let g = *p.grid();
+    for y in 0..g.ny() {
+        for x in 0..g.nx() {
+            for i in 0..9 {
+                state = state
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                let r = (state >> 11) as f64 / (1u64 << 53) as f64;
+                p.set(i, x, y, 0, <D2Q9 as Lattice>::W[i] * (0.8 + 0.4 * r));
+            }
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+    /// Resting halfway bounce-back walls on every side, and an obstacle inside, conserve mass to
+    /// round-off: every population sent into a wall comes back.
+    #[test]
+    fn closed_box_with_obstacle_conserves_mass(seed in 0u64..1000, tau in 0.51f64..2.0, trt in any::<bool>()) {
+        let g = Grid::new_2d(12, 9).unwrap();
+        let mut flags = CellFlags::new(g);
+        Solid::Rectangle { min: [4.0, 3.0, 0.0], max: [7.0, 5.0, 1.0] }.mark(&mut flags, kind::WALL);
+        let mass = |sim_f: &Populations<D2Q9, f64>| -> f64 {
+            let mut m = 0.0;
+            for y in 0..9 { for x in 0..12 { if flags.is_fluid(x, y, 0) {
+                for i in 0..9 { m += sim_f.get(i, x, y, 0); }
+            }}}
+            m
+        };
+        let mut p = Populations::<D2Q9, f64>::new(g);
+        noisy(&mut p, seed);
+        let m0 = mass(&p);
+        let bounds = |p: &Populations<D2Q9, f64>| Boundaries::new(DomainSides::closed_box())
+            .with_obstacle(Obstacle::from_flags(&flags, p, kind::WALL, [5.5, 4.0, 0.0]));
+        let m1 = if trt {
+            let mut sim = Simulation::new(g, Trt::<f64>::new(tau).unwrap()).with_halo(bounds(&p));
+            *sim.populations_mut() = p;
+            sim.run(20);
+            mass(sim.populations())
+        } else {
+            let mut sim = Simulation::new(g, Bgk::<f64>::new(tau).unwrap()).with_halo(bounds(&p));
+            *sim.populations_mut() = p;
+            sim.run(20);
+            mass(sim.populations())
+        };
+        prop_assert!((m1 - m0).abs() < 1e-12 * m0, "mass {m0} -> {m1}");
+    }
+}
+
+#[test]
+fn closed_box_conserves_mass_d3q19() {
+    let g = Grid::new_3d(5, 4, 3).unwrap();
+    let mut sim = Simulation::<D3Q19, f64, _>::new(g, Bgk::new(0.7).unwrap())
+        .with_halo(DomainSides::closed_box());
+    sim.populations_mut().fill_equilibrium(|x, y, z| {
+        (
+            1.0 + 0.01 * (x + 2 * y + 3 * z) as f64,
+            [0.02, -0.01, 0.015],
+        )
+    });
+    let m0: f64 = sim.populations().population_sums().iter().sum();
+    sim.run(30);
+    let m1: f64 = sim.populations().population_sums().iter().sum();
+    assert!((m1 - m0).abs() < 1e-12 * m0);
+}
+
+/// Zou-He reproduces the prescribed velocity (and the pressure side its density) exactly on its
+/// nodes (Zou & He 1997).
+#[test]
+fn zou_he_nodes_hold_their_prescribed_values() {
+    let g = Grid::new_2d(24, 12).unwrap();
+    let profile = Profile::new(Shape::Parabolic, 0.04);
+    let sides = DomainSides::<f64>::periodic()
+        .with_wall(Face::YMin, [0.0; 3])
+        .with_wall(Face::YMax, [0.0; 3])
+        .with(Face::XMin, Side::Velocity(profile))
+        .with(Face::XMax, Side::Pressure(1.0));
+    let mut sim = Simulation::<D2Q9, f64, _>::new(g, Bgk::new(0.8).unwrap()).with_halo(sides);
+    sim.run(200);
+    // Node values are those the collision saw: density is conserved by collision and there is no
+    // force, so the post-collision moments are the pre-collision ones.
+    for y in 1..11 {
+        let (_, u) = sim.macroscopic(0, y, 0);
+        let want = profile.velocity(y as f64 + 0.5, 12.0, 200);
+        assert!(
+            (u[0] - want).abs() < 1e-14,
+            "inlet y {y}: {} vs {want}",
+            u[0]
+        );
+        assert!(u[1].abs() < 1e-14);
+        let (rho, u) = sim.macroscopic(23, y, 0);
+        assert!((rho - 1.0).abs() < 1e-14, "outlet density {rho}");
+        assert!(u[1].abs() < 1e-14);
+    }
+}
+
+/// Do-nothing outflow passes a uniform plug flow through without reflection: with a uniform
+/// Zou-He inlet and periodic y, the state stays uniform (pressure and velocity) to round-off.
+#[test]
+fn outflow_passes_plug_flow_without_reflection() {
+    let g = Grid::new_2d(40, 8).unwrap();
+    let u0 = 0.05;
+    let sides = DomainSides::<f64>::periodic()
+        .with(Face::XMin, Side::Velocity(Profile::new(Shape::Uniform, u0)))
+        .with(Face::XMax, Side::Outflow);
+    let mut sim = Simulation::<D2Q9, f64, _>::new(g, Bgk::new(0.7).unwrap()).with_halo(sides);
+    sim.populations_mut()
+        .fill_equilibrium(|_, _, _| (1.0, [u0, 0.0, 0.0]));
+    sim.run(400);
+    let mut worst_rho: f64 = 0.0;
+    let mut worst_u: f64 = 0.0;
+    for x in 0..40 {
+        let (rho, u) = sim.macroscopic(x, 4, 0);
+        worst_rho = worst_rho.max((rho - 1.0).abs());
+        worst_u = worst_u.max((u[0] - u0).abs());
+    }
+    assert!(
+        worst_rho < 1e-12 && worst_u < 1e-12,
+        "rho {worst_rho}, u {worst_u}"
+    );
+}
+
+#[test]
+fn moving_lid_drives_flow_along_the_lid() {
+    let g = Grid::new_2d(16, 16).unwrap();
+    let lid = DomainSides::closed_box().with_wall(Face::YMax, [0.05, 0.0, 0.0]);
+    let mut sim = Simulation::<D2Q9, f64, _>::new(g, Bgk::new(0.8).unwrap()).with_halo(lid);
+    sim.run(500);
+    let (_, top) = sim.macroscopic(8, 15, 0);
+    let (_, bottom) = sim.macroscopic(8, 1, 0);
+    assert!(top[0] > 0.02, "fluid under the lid follows it: {top:?}");
+    assert!(bottom[0] < 0.0, "return flow near the bottom: {bottom:?}");
+}
+
+/// A symmetric obstacle in a symmetric channel feels no lift, and drag along the flow.
+#[test]
+fn obstacle_force_points_downstream_without_lift() {
+    let g = Grid::new_2d(60, 21).unwrap();
+    let mut flags = CellFlags::new(g);
+    Solid::Circle {
+        center: [20.0, 10.5],
+        radius: 4.0,
+    }
+    .mark(&mut flags, kind::WALL);
+    let sides = DomainSides::<f64>::periodic()
+        .with_wall(Face::YMin, [0.0; 3])
+        .with_wall(Face::YMax, [0.0; 3])
+        .with(
+            Face::XMin,
+            Side::Velocity(Profile::new(Shape::Parabolic, 0.05).ramped(200)),
+        )
+        .with(Face::XMax, Side::Outflow);
+    let sim = Simulation::<D2Q9, f64, _>::new(g, Bgk::new(0.8).unwrap());
+    let obstacle = Obstacle::from_flags(&flags, sim.populations(), kind::WALL, [20.0, 10.5, 0.0]);
+    assert!(obstacle.link_count() > 0);
+    let mut sim = sim.with_halo(Boundaries::new(sides).with_obstacle(obstacle));
+    sim.run(1500);
+    let f = sim.halo().obstacles[0].force();
+    assert!(f[0] > 0.0, "drag {f:?}");
+    assert!(f[1].abs() < 1e-10 * f[0].abs(), "lift {f:?}");
+}
+
+/// Momentum exchange balances the driving force: in a body-force driven channel whose bottom wall
+/// is an obstacle (a row of solid cells) and whose top wall is a side, the obstacle carries half of
+/// the total force F * (fluid cells) at steady state.
+#[test]
+fn momentum_exchange_balances_the_body_force() {
+    use lbm_core::UniformForce;
+    let (nx, ny) = (8, 17);
+    let g = Grid::new_2d(nx, ny).unwrap();
+    let mut flags = CellFlags::new(g);
+    Solid::Rectangle {
+        min: [0.0, 0.0, 0.0],
+        max: [nx as f64, 1.0, 1.0],
+    }
+    .mark(&mut flags, kind::WALL);
+    let sides = DomainSides::<f64>::periodic().with_wall(Face::YMax, [0.0; 3]);
+    let force = 1e-6;
+    let sim = Simulation::<D2Q9, f64, _>::new(g, Bgk::new(0.9).unwrap());
+    let obstacle = Obstacle::from_flags_periodic(
+        &flags,
+        sim.populations(),
+        kind::WALL,
+        [0.0; 3],
+        [true, false, false],
+    );
+    assert_eq!(obstacle.link_count(), 3 * nx);
+    let mut sim = sim
+        .with_force(UniformForce([force, 0.0, 0.0]))
+        .with_halo(Boundaries::new(sides).with_obstacle(obstacle));
+    sim.run(20_000);
+    let f = sim.halo().obstacles[0].force();
+    let expected = force * (nx * (ny - 1)) as f64 / 2.0;
+    assert!(
+        (f[0] / expected - 1.0).abs() < 1e-6,
+        "wall force {} vs {expected}",
+        f[0]
+    );
+}
