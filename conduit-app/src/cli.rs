@@ -86,6 +86,15 @@ pub struct CavityArgs {
     pub op: OperatorArgs,
 }
 
+/// Bounce-back rule on curved walls.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum WallArg {
+    /// Halfway bounce-back (staircase).
+    Halfway,
+    /// Linear interpolated bounce-back at the true surface.
+    Interpolated,
+}
+
 /// `validate cylinder` options.
 #[derive(Debug, Args)]
 pub struct CylinderArgs {
@@ -95,6 +104,9 @@ pub struct CylinderArgs {
     /// Cells per cylinder diameter.
     #[arg(long, default_value_t = 20)]
     pub n: usize,
+    /// Bounce-back on the cylinder: interpolated (Bouzidi et al. 2001) or halfway (staircase).
+    #[arg(long, value_enum, default_value = "interpolated")]
+    pub wall: WallArg,
     /// Operator options.
     #[command(flatten)]
     pub op: OperatorArgs,
@@ -352,6 +364,10 @@ pub fn execute(cli: &Cli) -> Result<Report> {
                 case: a.case,
                 n: a.n,
                 kernel: a.op.kernel.into(),
+                wall: match a.wall {
+                    WallArg::Halfway => lbm_boundaries::WallRule::Halfway,
+                    WallArg::Interpolated => lbm_boundaries::WallRule::Interpolated,
+                },
             };
             let mut report = dispatch(LatticeArg::D2q9, a.op.precision, sp, job)?;
             label(&mut report, LatticeArg::D2q9, &a.op);

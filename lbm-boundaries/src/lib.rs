@@ -37,7 +37,7 @@ mod sides;
 
 pub use boundaries::Boundaries;
 pub use geometry::Solid;
-pub use obstacle::{MomentumExchange, Obstacle};
+pub use obstacle::{MomentumExchange, Obstacle, WallRule};
 pub use profile::{Profile, Shape};
 pub use sides::{DomainSides, Face, Side};
 

@@ -4,7 +4,12 @@
 //! A link joins a fluid node x_f to a solid node x_f + c_q. Before the pull, the solid node's
 //! storage for direction opp(q) (which only x_f reads) receives the bounced population
 //! f_opp(q)(x_f, t + 1) = f*_q(x_f) - 2 w_q rho0 (c_q . u_w) / cs^2 (Ladd 1994; rho0 = 1), so the
-//! kernel applies the wall without knowing it exists. The same pass adds up the momentum exchanged:
+//! kernel applies the wall without knowing it exists. With the wall's position along each link known
+//! (q = fraction of the link in the fluid), the linear interpolated bounce-back of Bouzidi,
+//! Firdaouss & Lallemand (2001, Phys. Fluids 13:3452) replaces the halfway rule:
+//! f_opp = 2q f*_q(x_f) + (1 - 2q) f*_q(x_f - c_q) for q < 1/2, and
+//! f_opp = f*_q(x_f) / (2q) + (2q - 1) / (2q) f*_opp(x_f) for q >= 1/2
+//! (halfway where the node behind is not fluid). The same pass adds up the momentum exchanged:
 //! - Ladd / Aidun: dF = (f*_q + f_opp(q)(t + 1)) c_q;
 //! - Galilean invariant (Wen et al. 2014, J. Comput. Phys. 266:161): dF = f*_q (c_q - u_w) +
 //!   f_opp(q)(t + 1) (c_q + u_w), which for a resting wall is the same.
@@ -21,10 +26,24 @@ pub enum MomentumExchange {
     Ladd,
 }
 
+/// How the bounced population is formed.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum WallRule {
+    /// Halfway bounce-back: the wall halfway along every link (staircase geometry).
+    #[default]
+    Halfway,
+    /// Bouzidi-Firdaouss-Lallemand linear interpolation at the true wall position.
+    Interpolated,
+}
+
 #[derive(Clone, Copy, Debug)]
 struct Link {
     /// Index of f*_q at the fluid node.
     from: usize,
+    /// Second population of the interpolation (equal to `from` for halfway links).
+    second: usize,
+    /// Weights of `from` and `second`, and the factor of the moving-wall term.
+    weights: [f64; 3],
     /// Index of the solid node's slot opp(q) that the fluid node pulls.
     ghost: usize,
     /// Direction from the fluid node into the solid.
@@ -95,8 +114,11 @@ impl<T: Real> Obstacle<T> {
                         let g2 = populations.grid();
                         let ht = [0, 1, 2].map(|a| (s[a] + 1) as usize);
                         let zt = if L::D == 3 { ht[2] } else { 0 };
+                        let from = populations.index(q, x + 1, g2.line(y, z));
                         links.push(Link {
-                            from: populations.index(q, x + 1, g2.line(y, z)),
+                            from,
+                            second: from,
+                            weights: [1.0, 0.0, 1.0],
                             ghost: populations.index(
                                 L::OPPOSITE[q],
                                 ht[0],
@@ -123,6 +145,38 @@ impl<T: Real> Obstacle<T> {
         }
     }
 
+    /// Uses the interpolated (Bouzidi) rule on every link whose wall position `shape` gives; the
+    /// node behind the fluid node must be fluid for q < 1/2, otherwise the link stays halfway.
+    pub fn interpolated<L: Lattice>(mut self, shape: &crate::Solid, flags: &CellFlags, populations: &Populations<L, T>) -> Self {
+        let g = *populations.grid();
+        let n = [g.nx() as i64, g.ny() as i64, g.nz() as i64];
+        let stride_of = |i: usize| populations.index(i, 1, 0) as i64 - populations.index(0, 1, 0) as i64;
+        for link in &mut self.links {
+            let q = link.q as usize;
+            let c = L::C[q].map(|v| v as f64);
+            // Fluid node centre from the link midpoint.
+            let p = [0, 1, 2].map(|a| link.midpoint[a] - 0.5 * c[a]);
+            let Some(delta) = shape.wall_fraction(p, c) else { continue };
+            let delta = delta.clamp(1e-6, 1.0);
+            if delta < 0.5 {
+                let cell = [0, 1, 2].map(|a| (p[a] - 0.5).round() as i64 - L::C[q][a] as i64);
+                let inside = (0..L::D).all(|a| cell[a] >= 0 && cell[a] < n[a]);
+                let z = if L::D == 3 { cell[2] as usize } else { 0 };
+                if !inside || !flags.is_fluid(cell[0] as usize, cell[1] as usize, z) {
+                    continue;
+                }
+                link.second = populations.index(q, cell[0] as usize + 1, g.line(cell[1] as usize, z));
+                link.weights = [2.0 * delta, 1.0 - 2.0 * delta, 1.0];
+            } else {
+                // f*_opp(q) at the fluid node: same cell, population opp(q).
+                let shift = stride_of(L::OPPOSITE[q]) - stride_of(q);
+                link.second = (link.from as i64 + shift) as usize;
+                link.weights = [1.0 / (2.0 * delta), (2.0 * delta - 1.0) / (2.0 * delta), 1.0 / (2.0 * delta)];
+            }
+        }
+        self
+    }
+
     /// Selects the momentum-exchange formula.
     pub fn with_exchange(mut self, exchange: MomentumExchange) -> Self {
         self.exchange = exchange;
@@ -138,6 +192,11 @@ impl<T: Real> Obstacle<T> {
     /// Number of fluid-solid links.
     pub fn link_count(&self) -> usize {
         self.links.len()
+    }
+
+    /// Number of links using interpolated bounce-back.
+    pub fn interpolated_link_count(&self) -> usize {
+        self.links.iter().filter(|l| l.weights != [1.0, 0.0, 1.0]).count()
     }
 
     /// Force the fluid exerted on the obstacle during the last streaming (lattice units).
@@ -161,7 +220,9 @@ impl<T: Real> Obstacle<T> {
             let c = L::C[q].map(|v| v as f64);
             let cu: f64 = (0..3).map(|a| c[a] * u_w[a]).sum();
             let outgoing = data[link.from].f64();
-            let bounced = outgoing - 2.0 * L::W[q] * cu / L::CS2;
+            let [w_from, w_second, w_wall] = link.weights;
+            let bounced = w_from * outgoing + w_second * data[link.second].f64()
+                - w_wall * 2.0 * L::W[q] * cu / L::CS2;
             data[link.ghost] = T::c(bounced);
             let df: [f64; 3] = match self.exchange {
                 MomentumExchange::Ladd => c.map(|ca| (outgoing + bounced) * ca),

@@ -126,6 +126,15 @@ impl Job for Cavity {
                 .iter()
                 .map(|&(x, vg)| (interpolate(&v, 0.0, 0.0, x) - vg).abs())
                 .fold(0.0, f64::max);
+            let points = |table: &[(f64, f64)], nodes: &[f64], high: f64| -> Vec<[f64; 3]> {
+                table
+                    .iter()
+                    .map(|&(s, g)| [s, g, interpolate(nodes, 0.0, high, s)])
+                    .collect::<Vec<_>>()
+            };
+            // Every point as [coordinate, Ghia, ours], so a suspect table entry shows as such.
+            details["ghia_u_points"] = json!(points(&gu, &u, 1.0));
+            details["ghia_v_points"] = json!(points(&gv, &v, 0.0));
             let tol = if re_int >= 1000 { 0.03 } else { 0.02 };
             report.error.insert(
                 "max_du_ghia".into(),

@@ -3,7 +3,7 @@
 //!
 //! Channel 2.2 x 0.41, cylinder D = 0.1 centred at (0.2, 0.2), D = n cells (so the channel is
 //! 22 n x round(4.1 n) cells, exactly 4.1 n for n a multiple of 10). Parabolic Zou-He inlet ramped
-//! over one flow-through of the cylinder region, halfway bounce-back walls and a staircase cylinder
+//! over one flow-through of the cylinder region, halfway bounce-back walls and a cylinder
 //! with momentum-exchange forces. Lattice peak inlet velocity 0.075 (Ma 0.13). The outlet is the
 //! do-nothing condition of the paper (zero normal stress, p = p0) imposed as a Zou-He pressure side
 //! with rho = 1: a zero-gradient copy (`Side::Outflow`) behind a velocity inlet has no pressure
@@ -13,7 +13,7 @@
 //! of and behind the cylinder. St = D f / U_mean from the period of the lift.
 
 use anyhow::Result;
-use lbm_boundaries::{Boundaries, DomainSides, Face, Obstacle, Profile, Shape, Side, Solid};
+use lbm_boundaries::{Boundaries, DomainSides, Face, Obstacle, Profile, Shape, Side, Solid, WallRule};
 use lbm_core::flags::kind;
 use lbm_core::{CellFlags, Collision, Grid, Kernel, Lattice, Real, Simulation};
 use serde_json::json;
@@ -69,6 +69,8 @@ pub struct Cylinder {
     pub n: usize,
     /// Code path.
     pub kernel: Kernel,
+    /// Bounce-back rule on the cylinder's links.
+    pub wall: WallRule,
 }
 
 impl Job for Cylinder {
@@ -81,11 +83,11 @@ impl Job for Cylinder {
         let grid = Grid::new_2d(nx, ny)?;
         let centre = [2.0 * n as f64, 2.0 * n as f64];
         let mut flags = CellFlags::new(grid);
-        Solid::Circle {
+        let circle = Solid::Circle {
             center: centre,
             radius: 0.5 * n as f64,
-        }
-        .mark(&mut flags, kind::WALL);
+        };
+        circle.mark(&mut flags, kind::WALL);
         let u_mean = 2.0 / 3.0 * U_PEAK;
         let flow_through = (4.0 * n as f64 / u_mean) as u64;
         let sides = DomainSides::periodic()
@@ -97,12 +99,11 @@ impl Job for Cylinder {
             )
             .with(Face::XMax, Side::Pressure(T::one()));
         let sim = Simulation::new(grid, collision).with_kernel(self.kernel);
-        let obstacle = Obstacle::from_flags(
-            &flags,
-            sim.populations(),
-            kind::WALL,
-            [centre[0], centre[1], 0.0],
-        );
+        let mut obstacle =
+            Obstacle::from_flags(&flags, sim.populations(), kind::WALL, [centre[0], centre[1], 0.0]);
+        if self.wall == WallRule::Interpolated {
+            obstacle = obstacle.interpolated(&circle, &flags, sim.populations());
+        }
         let mut sim = sim.with_halo(Boundaries::new(sides).with_obstacle(obstacle));
         let coefficient = 2.0 / (u_mean * u_mean * n as f64);
         type Sim<L, T, C> = Simulation<L, T, C, lbm_core::NoForce, Boundaries<T>>;
@@ -133,7 +134,9 @@ impl Job for Cylinder {
         let tau = sim.collision().relaxation_time().f64();
         let mut details = json!({
             "nx": nx, "ny": ny, "tau": tau, "u_peak": U_PEAK, "links": sim.halo().obstacles[0].link_count(),
+            "interpolated_links": sim.halo().obstacles[0].interpolated_link_count(),
             "dp_front_node_x": front, "dp_back_node_x": back,
+            "wall": match self.wall { WallRule::Halfway => "halfway", WallRule::Interpolated => "interpolated" },
         });
         match self.case {
             CylinderCase::Steady => {
