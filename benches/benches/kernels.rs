@@ -70,5 +70,24 @@ fn threads(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, kernels, threads);
+/// What the boundaries of a lid-driven cavity cost against the same grid fully periodic: the walls
+/// live in the halo, so the kernel is the same and only O(N) halo work is added.
+fn boundaries(c: &mut Criterion) {
+    use lbm_boundaries::{DomainSides, Face};
+    let n = 1024;
+    let pool = pool(1);
+    let mut group = c.benchmark_group("boundaries/d2q9/bgk/f64/1024");
+    group.throughput(Throughput::Elements((n * n) as u64));
+    group.sample_size(10);
+    group.measurement_time(Duration::from_secs(4));
+    let mut periodic = periodic_case::<D2Q9, f64, _>(n, Bgk::new(0.6).unwrap(), Kernel::Simd);
+    group.bench_function("periodic", |b| pool.install(|| b.iter(|| periodic.step())));
+    let lid = DomainSides::closed_box().with_wall(Face::YMax, [0.1, 0.0, 0.0]);
+    let mut cavity =
+        periodic_case::<D2Q9, f64, _>(n, Bgk::new(0.6).unwrap(), Kernel::Simd).with_halo(lid);
+    group.bench_function("cavity", |b| pool.install(|| b.iter(|| cavity.step())));
+    group.finish();
+}
+
+criterion_group!(benches, kernels, threads, boundaries);
 criterion_main!(benches);

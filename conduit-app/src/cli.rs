@@ -107,6 +107,9 @@ pub struct CylinderArgs {
     /// Bounce-back on the cylinder: interpolated (Bouzidi et al. 2001) or halfway (staircase).
     #[arg(long, value_enum, default_value = "interpolated")]
     pub wall: WallArg,
+    /// Peak inlet velocity in lattice units (the Mach number; drag error grows like its square).
+    #[arg(long, default_value_t = cylinder::U_PEAK)]
+    pub u_peak: f64,
     /// Operator options.
     #[command(flatten)]
     pub op: OperatorArgs,
@@ -357,7 +360,13 @@ pub fn execute(cli: &Cli) -> Result<Report> {
                     a.n
                 );
             }
-            let tau = cylinder::tau_for(a.case, a.n);
+            if a.u_peak <= 0.0 || a.u_peak >= 0.3 || !a.u_peak.is_finite() {
+                bail!(
+                    "--u-peak = {} is out of range: the lattice inlet velocity must be in (0, 0.3)",
+                    a.u_peak
+                );
+            }
+            let tau = cylinder::tau_for(a.case, a.n, a.u_peak);
             let sp =
                 spec(&a.op, tau).context("the Reynolds number needs more cells per diameter")?;
             let job = Cylinder {
@@ -368,6 +377,7 @@ pub fn execute(cli: &Cli) -> Result<Report> {
                     WallArg::Halfway => lbm_boundaries::WallRule::Halfway,
                     WallArg::Interpolated => lbm_boundaries::WallRule::Interpolated,
                 },
+                u_peak: a.u_peak,
             };
             let mut report = dispatch(LatticeArg::D2q9, a.op.precision, sp, job)?;
             label(&mut report, LatticeArg::D2q9, &a.op);

@@ -59,3 +59,33 @@ fn cavity_re100_matches_ghia() {
     let (du, dv) = (report.error["max_du_ghia"], report.error["max_dv_ghia"]);
     assert!(du <= 0.02 && dv <= 0.02, "du {du}, dv {dv}");
 }
+
+/// Schaefer & Turek (1996) case 2D-1 at 20 cells per diameter, interpolated bounce-back on the
+/// cylinder: cD within [5.50, 5.65] (published bounds 5.57-5.59; measured 5.639) and cL within the
+/// published bounds 0.0104-0.0110 (measured 0.01079).
+#[test]
+fn cylinder_2d1_drag_and_lift() {
+    use conduit_app::validate::cylinder::{self, Cylinder, CylinderCase};
+    let n = 20;
+    let u_peak = cylinder::U_PEAK;
+    let report = dispatch(
+        LatticeArg::D2q9,
+        PrecisionArg::F64,
+        spec(
+            OperatorArg::Bgk,
+            cylinder::tau_for(CylinderCase::Steady, n, u_peak),
+        ),
+        Cylinder {
+            case: CylinderCase::Steady,
+            n,
+            kernel: Kernel::Simd,
+            wall: lbm_boundaries::WallRule::Interpolated,
+            u_peak,
+        },
+    )
+    .unwrap();
+    assert!(report.stable);
+    let (cd, cl) = (report.error["cd"], report.error["cl"]);
+    assert!((5.50..=5.65).contains(&cd), "cD {cd}");
+    assert!((0.0104..=0.0110).contains(&cl), "cL {cl}");
+}

@@ -98,15 +98,30 @@ mod tests {
 
     #[test]
     fn wall_fractions_are_where_the_surface_is() {
-        let circle = Solid::Circle { center: [0.0, 0.0], radius: 1.0 };
-        let t = circle.wall_fraction([1.25, 0.0, 0.0], [-1.0, 0.0, 0.0]).unwrap();
+        let circle = Solid::Circle {
+            center: [0.0, 0.0],
+            radius: 1.0,
+        };
+        let t = circle
+            .wall_fraction([1.25, 0.0, 0.0], [-1.0, 0.0, 0.0])
+            .unwrap();
         assert!((t - 0.25).abs() < 1e-15);
-        let diag = circle.wall_fraction([1.0, 1.0, 0.0], [-1.0, -1.0, 0.0]).unwrap();
+        let diag = circle
+            .wall_fraction([1.0, 1.0, 0.0], [-1.0, -1.0, 0.0])
+            .unwrap();
         assert!((diag - (1.0 - 0.5f64.sqrt())).abs() < 1e-15);
-        let rect = Solid::Rectangle { min: [0.0, 0.0, 0.0], max: [2.0, 2.0, 1.0] };
-        let t = rect.wall_fraction([2.7, 1.0, 0.5], [-1.0, 0.0, 0.0]).unwrap();
+        let rect = Solid::Rectangle {
+            min: [0.0, 0.0, 0.0],
+            max: [2.0, 2.0, 1.0],
+        };
+        let t = rect
+            .wall_fraction([2.7, 1.0, 0.5], [-1.0, 0.0, 0.0])
+            .unwrap();
         assert!((t - 0.7).abs() < 1e-12);
-        assert!(rect.wall_fraction([5.0, 1.0, 0.5], [-1.0, 0.0, 0.0]).is_none());
+        assert!(
+            rect.wall_fraction([5.0, 1.0, 0.5], [-1.0, 0.0, 0.0])
+                .is_none()
+        );
     }
 
     #[test]

@@ -147,16 +147,24 @@ impl<T: Real> Obstacle<T> {
 
     /// Uses the interpolated (Bouzidi) rule on every link whose wall position `shape` gives; the
     /// node behind the fluid node must be fluid for q < 1/2, otherwise the link stays halfway.
-    pub fn interpolated<L: Lattice>(mut self, shape: &crate::Solid, flags: &CellFlags, populations: &Populations<L, T>) -> Self {
+    pub fn interpolated<L: Lattice>(
+        mut self,
+        shape: &crate::Solid,
+        flags: &CellFlags,
+        populations: &Populations<L, T>,
+    ) -> Self {
         let g = *populations.grid();
         let n = [g.nx() as i64, g.ny() as i64, g.nz() as i64];
-        let stride_of = |i: usize| populations.index(i, 1, 0) as i64 - populations.index(0, 1, 0) as i64;
+        let stride_of =
+            |i: usize| populations.index(i, 1, 0) as i64 - populations.index(0, 1, 0) as i64;
         for link in &mut self.links {
             let q = link.q as usize;
             let c = L::C[q].map(|v| v as f64);
             // Fluid node centre from the link midpoint.
             let p = [0, 1, 2].map(|a| link.midpoint[a] - 0.5 * c[a]);
-            let Some(delta) = shape.wall_fraction(p, c) else { continue };
+            let Some(delta) = shape.wall_fraction(p, c) else {
+                continue;
+            };
             let delta = delta.clamp(1e-6, 1.0);
             if delta < 0.5 {
                 let cell = [0, 1, 2].map(|a| (p[a] - 0.5).round() as i64 - L::C[q][a] as i64);
@@ -165,13 +173,18 @@ impl<T: Real> Obstacle<T> {
                 if !inside || !flags.is_fluid(cell[0] as usize, cell[1] as usize, z) {
                     continue;
                 }
-                link.second = populations.index(q, cell[0] as usize + 1, g.line(cell[1] as usize, z));
+                link.second =
+                    populations.index(q, cell[0] as usize + 1, g.line(cell[1] as usize, z));
                 link.weights = [2.0 * delta, 1.0 - 2.0 * delta, 1.0];
             } else {
                 // f*_opp(q) at the fluid node: same cell, population opp(q).
                 let shift = stride_of(L::OPPOSITE[q]) - stride_of(q);
                 link.second = (link.from as i64 + shift) as usize;
-                link.weights = [1.0 / (2.0 * delta), (2.0 * delta - 1.0) / (2.0 * delta), 1.0 / (2.0 * delta)];
+                link.weights = [
+                    1.0 / (2.0 * delta),
+                    (2.0 * delta - 1.0) / (2.0 * delta),
+                    1.0 / (2.0 * delta),
+                ];
             }
         }
         self
@@ -196,7 +209,10 @@ impl<T: Real> Obstacle<T> {
 
     /// Number of links using interpolated bounce-back.
     pub fn interpolated_link_count(&self) -> usize {
-        self.links.iter().filter(|l| l.weights != [1.0, 0.0, 1.0]).count()
+        self.links
+            .iter()
+            .filter(|l| l.weights != [1.0, 0.0, 1.0])
+            .count()
     }
 
     /// Force the fluid exerted on the obstacle during the last streaming (lattice units).

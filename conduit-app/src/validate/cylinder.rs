@@ -4,7 +4,7 @@
 //! Channel 2.2 x 0.41, cylinder D = 0.1 centred at (0.2, 0.2), D = n cells (so the channel is
 //! 22 n x round(4.1 n) cells, exactly 4.1 n for n a multiple of 10). Parabolic Zou-He inlet ramped
 //! over one flow-through of the cylinder region, halfway bounce-back walls and a cylinder
-//! with momentum-exchange forces. Lattice peak inlet velocity 0.075 (Ma 0.13). The outlet is the
+//! with momentum-exchange forces. Lattice peak inlet velocity 0.03 by default (`--u-peak`). The outlet is the
 //! do-nothing condition of the paper (zero normal stress, p = p0) imposed as a Zou-He pressure side
 //! with rho = 1: a zero-gradient copy (`Side::Outflow`) behind a velocity inlet has no pressure
 //! reference and lets the mean density drift (measured: +50% over 40k steps at n = 10).
@@ -13,7 +13,9 @@
 //! of and behind the cylinder. St = D f / U_mean from the period of the lift.
 
 use anyhow::Result;
-use lbm_boundaries::{Boundaries, DomainSides, Face, Obstacle, Profile, Shape, Side, Solid, WallRule};
+use lbm_boundaries::{
+    Boundaries, DomainSides, Face, Obstacle, Profile, Shape, Side, Solid, WallRule,
+};
 use lbm_core::flags::kind;
 use lbm_core::{CellFlags, Collision, Grid, Kernel, Lattice, Real, Simulation};
 use serde_json::json;
@@ -24,8 +26,10 @@ use crate::report::Report;
 
 /// Reference cited in the report.
 pub const REFERENCE: &str = "Schaefer & Turek (1996), Notes Numer. Fluid Mech. 52:547-566, cases 2D-1 and 2D-2 (bounds as in refdata/schaefer_turek_1996_2d1.csv)";
-/// Peak inlet velocity, lattice units.
-pub const U_PEAK: f64 = 0.075;
+/// Default peak inlet velocity, lattice units (Ma 0.05). The compressibility error of the drag
+/// grows like Ma^2: measured at n = 20 with interpolated walls, cD = 5.733 at 0.075 and 5.670 at
+/// 0.05, i.e. about 5.62 + 20 u^2.
+pub const U_PEAK: f64 = 0.03;
 
 /// Which benchmark case.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -55,9 +59,9 @@ impl CylinderCase {
     }
 }
 
-/// The relaxation time of `case` at `n` cells per diameter.
-pub fn tau_for(case: CylinderCase, n: usize) -> f64 {
-    let u_mean = 2.0 / 3.0 * U_PEAK;
+/// The relaxation time of `case` at `n` cells per diameter and peak inlet velocity `u_peak`.
+pub fn tau_for(case: CylinderCase, n: usize, u_peak: f64) -> f64 {
+    let u_mean = 2.0 / 3.0 * u_peak;
     3.0 * u_mean * n as f64 / case.reynolds() + 0.5
 }
 
@@ -71,6 +75,8 @@ pub struct Cylinder {
     pub kernel: Kernel,
     /// Bounce-back rule on the cylinder's links.
     pub wall: WallRule,
+    /// Peak inlet velocity, lattice units.
+    pub u_peak: f64,
 }
 
 impl Job for Cylinder {
@@ -88,19 +94,24 @@ impl Job for Cylinder {
             radius: 0.5 * n as f64,
         };
         circle.mark(&mut flags, kind::WALL);
-        let u_mean = 2.0 / 3.0 * U_PEAK;
+        let u_peak = self.u_peak;
+        let u_mean = 2.0 / 3.0 * u_peak;
         let flow_through = (4.0 * n as f64 / u_mean) as u64;
         let sides = DomainSides::periodic()
             .with_wall(Face::YMin, [T::zero(); 3])
             .with_wall(Face::YMax, [T::zero(); 3])
             .with(
                 Face::XMin,
-                Side::Velocity(Profile::new(Shape::Parabolic, U_PEAK).ramped(flow_through)),
+                Side::Velocity(Profile::new(Shape::Parabolic, u_peak).ramped(flow_through)),
             )
             .with(Face::XMax, Side::Pressure(T::one()));
         let sim = Simulation::new(grid, collision).with_kernel(self.kernel);
-        let mut obstacle =
-            Obstacle::from_flags(&flags, sim.populations(), kind::WALL, [centre[0], centre[1], 0.0]);
+        let mut obstacle = Obstacle::from_flags(
+            &flags,
+            sim.populations(),
+            kind::WALL,
+            [centre[0], centre[1], 0.0],
+        );
         if self.wall == WallRule::Interpolated {
             obstacle = obstacle.interpolated(&circle, &flags, sim.populations());
         }
@@ -119,7 +130,7 @@ impl Job for Cylinder {
             let rho = |x: usize| {
                 0.5 * (sim.macroscopic(x, row - 1, 0).0.f64() + sim.macroscopic(x, row, 0).0.f64())
             };
-            let scale = (self.case.physical_peak() / U_PEAK).powi(2);
+            let scale = (self.case.physical_peak() / u_peak).powi(2);
             (rho(front) - rho(back)) / 3.0 * scale
         };
         let mut report = blank_report(
@@ -133,7 +144,7 @@ impl Job for Cylinder {
         );
         let tau = sim.collision().relaxation_time().f64();
         let mut details = json!({
-            "nx": nx, "ny": ny, "tau": tau, "u_peak": U_PEAK, "links": sim.halo().obstacles[0].link_count(),
+            "nx": nx, "ny": ny, "tau": tau, "u_peak": u_peak, "links": sim.halo().obstacles[0].link_count(),
             "interpolated_links": sim.halo().obstacles[0].interpolated_link_count(),
             "dp_front_node_x": front, "dp_back_node_x": back,
             "wall": match self.wall { WallRule::Halfway => "halfway", WallRule::Interpolated => "interpolated" },
@@ -165,8 +176,8 @@ impl Job for Cylinder {
                 details["health_failure"] = steady.failure.into();
             }
             CylinderCase::Periodic => {
-                // Physical time T = steps * dt with dt = dx U_PEAK / U_max, dx = 0.1 / n.
-                let steps_per_second = self.case.physical_peak() / U_PEAK * n as f64 / 0.1;
+                // Physical time T = steps * dt with dt = dx u_peak / U_max, dx = 0.1 / n.
+                let steps_per_second = self.case.physical_peak() / u_peak * n as f64 / 0.1;
                 let total = (16.0 * steps_per_second) as u64;
                 let measure_from = (8.0 * steps_per_second) as u64;
                 let mut history: Vec<(u64, f64, f64)> = Vec::new();
