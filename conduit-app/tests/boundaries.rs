@@ -89,3 +89,25 @@ fn cylinder_2d1_drag_and_lift() {
     assert!((5.50..=5.65).contains(&cd), "cD {cd}");
     assert!((0.0104..=0.0110).contains(&cl), "cL {cl}");
 }
+
+/// Lid-driven cavity at Re 1000, N = 129: within 0.03 of Ghia, Ghia & Shin (1982) (measured:
+/// du 0.0122, dv 0.0094).
+#[test]
+fn cavity_re1000_matches_ghia() {
+    let re = 1000.0;
+    let report = dispatch(
+        LatticeArg::D2q9,
+        PrecisionArg::F64,
+        spec(OperatorArg::Bgk, cavity::tau_for(re, 129)),
+        Cavity {
+            n: 129,
+            re,
+            kernel: Kernel::Simd,
+            out: None,
+        },
+    )
+    .unwrap();
+    assert!(report.stable);
+    let (du, dv) = (report.error["max_du_ghia"], report.error["max_dv_ghia"]);
+    assert!(du <= 0.03 && dv <= 0.03, "du {du}, dv {dv}");
+}
