@@ -87,27 +87,16 @@ impl Job for Bench {
 /// The report of a benchmark run.
 pub fn report(run: &BenchRun, n: usize, steps: u64) -> Report {
     let gbs = run.mlups * run.bytes_per_update as f64 / 1e3;
-    Report {
-        case: "bench".into(),
-        lattice: String::new(),
-        operator: String::new(),
-        precision: String::new(),
-        n,
-        steps,
-        wall_seconds: run.wall_seconds,
-        mlups: run.mlups,
-        stable: run.stable,
-        error: Default::default(),
-        reference: "none: throughput measurement".into(),
-        tolerance: Default::default(),
-        passed: run.stable,
-        kernel: String::new(),
-        simd_level: String::new(),
-        threads: 0,
-        details: json!({
-            "cells": run.cells,
-            "bytes_per_update": run.bytes_per_update,
-            "effective_bandwidth_gb_s": gbs,
-        }),
-    }
+    let mut report = crate::validate::blank_report("bench", "", n, "none: throughput measurement");
+    report.steps = steps;
+    report.wall_seconds = run.wall_seconds;
+    report.mlups = run.mlups;
+    report.stable = run.stable;
+    report.passed = run.stable;
+    report.details = json!({
+        "cells": run.cells,
+        "bytes_per_update": run.bytes_per_update,
+        "effective_bandwidth_gb_s": gbs,
+    });
+    report
 }

@@ -45,6 +45,36 @@ pub fn density_momentum<L: Lattice, V: Lane>(f: &L::Pops<V>) -> (V, [V; 3]) {
     (rho.unwrap_or(zero), j.map(|c| c.unwrap_or(zero)))
 }
 
+/// Density and fluid velocity of one cell (or lane block) before collision: u = sum f c / rho, or
+/// (sum f c + F/2) / rho with a body force F (Guo et al. 2002); plus 3 u.F for the Guo source.
+#[inline(always)]
+pub fn collision_moments<L: Lattice, V: Lane>(
+    f: &L::Pops<V>,
+    force: Option<&[V; 3]>,
+) -> (V, [V; 3], Option<V>) {
+    let (rho, mut u) = density_momentum::<L, V>(f);
+    let inv_rho = V::splat(rho.token(), V::Scalar::one()) / rho;
+    match force {
+        Some(force) => {
+            let half = V::Scalar::c(0.5);
+            for a in 0..L::D {
+                u[a] = (u[a] + force[a] * half) * inv_rho;
+            }
+            let mut u_dot_f = u[0] * force[0];
+            for a in 1..L::D {
+                u_dot_f += u[a] * force[a];
+            }
+            (rho, u, Some(u_dot_f * V::Scalar::c(3.0)))
+        }
+        None => {
+            for a in 0..L::D {
+                u[a] *= inv_rho;
+            }
+            (rho, u, None)
+        }
+    }
+}
+
 /// Equilibrium population of direction `i`, given `rho`, `u` and `base = 1 - u.u / (2 cs^2)`:
 /// `w_i rho (1 + c.u / cs^2 + (c.u)^2 / (2 cs^4) - u.u / (2 cs^2))` with cs^2 = 1/3.
 #[inline(always)]

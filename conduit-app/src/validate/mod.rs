@@ -23,9 +23,14 @@ pub struct Timed {
     pub failure: Option<HealthError>,
 }
 
-/// Runs `steps` steps, checking health every [`HEALTH_INTERVAL`] steps and at the end; stops at
-/// the first unhealthy state. Only stepping is timed.
-pub fn run_checked<L, T, C, F, H>(sim: &mut Simulation<L, T, C, F, H>, steps: u64) -> Timed
+/// Runs `steps` steps, checking health (over the fluid cells of `flags`, or every cell) every
+/// [`HEALTH_INTERVAL`] steps and at the end; stops at the first unhealthy state. Only stepping is
+/// timed.
+pub fn run_checked<L, T, C, F, H>(
+    sim: &mut Simulation<L, T, C, F, H>,
+    steps: u64,
+    flags: Option<&lbm_core::CellFlags>,
+) -> Timed
 where
     L: Lattice,
     T: Real,
@@ -35,13 +40,18 @@ where
 {
     let mut wall = 0.0;
     let mut done = 0;
+    let limit = lbm_core::health::DEFAULT_MACH_LIMIT;
     while done < steps {
         let chunk = HEALTH_INTERVAL.min(steps - done);
         let start = Instant::now();
         sim.run(chunk);
         wall += start.elapsed().as_secs_f64();
         done += chunk;
-        if let Err(e) = sim.health(lbm_core::health::DEFAULT_MACH_LIMIT) {
+        let health = match flags {
+            Some(flags) => sim.health_fluid(limit, flags),
+            None => sim.health(limit),
+        };
+        if let Err(e) = health {
             return Timed {
                 wall_seconds: wall,
                 steps: done,
@@ -99,24 +109,13 @@ where
     let (mut steps, mut wall, mut residual) = (0u64, 0.0, f64::INFINITY);
     let mut previous = probe(sim);
     let mut failure = None;
-    'outer: while steps < max_steps {
-        let mut done = 0;
-        while done < interval {
-            let chunk = HEALTH_INTERVAL.min(interval - done);
-            let start = Instant::now();
-            sim.run(chunk);
-            wall += start.elapsed().as_secs_f64();
-            done += chunk;
-            steps += chunk;
-            let limit = lbm_core::health::DEFAULT_MACH_LIMIT;
-            let health = match flags {
-                Some(flags) => sim.health_fluid(limit, flags),
-                None => sim.health(limit),
-            };
-            if let Err(e) = health {
-                failure = Some(failure_json(&e));
-                break 'outer;
-            }
+    while steps < max_steps {
+        let timed = run_checked(sim, interval, flags);
+        steps += timed.steps;
+        wall += timed.wall_seconds;
+        if let Some(e) = timed.failure {
+            failure = Some(failure_json(&e));
+            break;
         }
         let current = probe(sim);
         let change: f64 = current

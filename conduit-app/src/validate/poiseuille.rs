@@ -13,7 +13,7 @@ use lbm_boundaries::{DomainSides, Face, Side};
 use lbm_core::{Collision, Grid, Kernel, Lattice, Real, Simulation, UniformForce};
 use serde_json::json;
 
-use super::{relative_l2, run_to_steady};
+use super::{blank_report, relative_l2, run_to_steady};
 use crate::dispatch::Job;
 use crate::report::{Report, observed_order};
 
@@ -206,23 +206,13 @@ pub fn report(
     if let Some(f) = runs.iter().find_map(|r| r.failure.clone()) {
         details["health_failure"] = f;
     }
-    Report {
-        case: "poiseuille".into(),
-        lattice: "d2q9".into(),
-        operator: String::new(),
-        precision: String::new(),
-        n: last.n,
-        steps,
-        wall_seconds: wall,
-        mlups: updates / wall.max(1e-12) / 1e6,
-        stable,
-        error,
-        reference: REFERENCE.into(),
-        tolerance,
-        passed: false,
-        kernel: String::new(),
-        simd_level: String::new(),
-        threads: 0,
-        details,
-    }
+    let mut report = blank_report("poiseuille", "d2q9", last.n, REFERENCE);
+    report.steps = steps;
+    report.wall_seconds = wall;
+    report.mlups = updates / wall.max(1e-12) / 1e6;
+    report.stable = stable;
+    report.error = error;
+    report.tolerance = tolerance;
+    report.details = details;
+    report
 }

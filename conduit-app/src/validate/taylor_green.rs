@@ -11,7 +11,7 @@ use anyhow::Result;
 use lbm_core::{Collision, Grid, Kernel, Lattice, Real, Simulation};
 use serde_json::json;
 
-use super::{failure_json, run_checked};
+use super::{blank_report, failure_json, run_checked};
 use crate::dispatch::Job;
 use crate::report::{Report, observed_order};
 
@@ -89,7 +89,7 @@ impl Job for TaylorGreen {
         };
         let e0 = energy(&sim);
         let steps = (1.0 / (2.0 * nu * k * k)).round() as u64;
-        let timed = run_checked(&mut sim, steps);
+        let timed = run_checked(&mut sim, steps, None);
         let t = timed.steps as f64;
         let g = *sim.grid();
         let (mut num, mut den) = (0.0, 0.0);
@@ -165,23 +165,13 @@ pub fn report(runs: &[TgRun], convergence: bool, dim_cells: impl Fn(usize) -> f6
     if let Some(f) = runs.iter().find_map(|r| r.failure.clone()) {
         details["health_failure"] = f;
     }
-    Report {
-        case: "taylor-green".into(),
-        lattice: String::new(),
-        operator: String::new(),
-        precision: String::new(),
-        n: last.n,
-        steps,
-        wall_seconds: wall,
-        mlups: updates / wall.max(1e-12) / 1e6,
-        stable,
-        error,
-        reference: REFERENCE.into(),
-        tolerance,
-        passed: false,
-        kernel: String::new(),
-        simd_level: String::new(),
-        threads: 0,
-        details,
-    }
+    let mut report = blank_report("taylor-green", "", last.n, REFERENCE);
+    report.steps = steps;
+    report.wall_seconds = wall;
+    report.mlups = updates / wall.max(1e-12) / 1e6;
+    report.stable = stable;
+    report.error = error;
+    report.tolerance = tolerance;
+    report.details = details;
+    report
 }

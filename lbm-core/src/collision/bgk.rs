@@ -6,7 +6,7 @@ use super::{Collision, check_tau};
 use crate::error::LbmError;
 use crate::lane::Lane;
 use crate::lattice::Lattice;
-use crate::moments::{c_dot, density_momentum, equilibrium_base, equilibrium_i};
+use crate::moments::{c_dot, collision_moments, equilibrium_base, equilibrium_i};
 use crate::real::Real;
 
 /// Bhatnagar-Gross-Krook collision: f_i <- f_i + (f_i^eq - f_i) / tau, with Guo forcing.
@@ -45,31 +45,15 @@ impl<L: Lattice, T: Real> Collision<L, T> for Bgk<T> {
 
     #[inline(always)]
     fn collide<V: Lane<Scalar = T>>(&self, f: &mut L::Pops<V>, force: Option<&[V; 3]>) {
-        let (rho, mut u) = density_momentum::<L, V>(f);
+        let (rho, u, u_dot_f3) = collision_moments::<L, V>(f, force);
         let one = T::one();
-        let inv_rho = V::splat(rho.token(), one) / rho;
         let half = T::c(0.5);
-        if let Some(force) = force {
-            for a in 0..L::D {
-                u[a] = (u[a] + force[a] * half) * inv_rho;
-            }
-        } else {
-            for a in 0..L::D {
-                u[a] *= inv_rho;
-            }
-        }
         let base = equilibrium_base::<L, V>(&u);
         let omega = self.omega;
         let keep = one - omega;
         let zero = V::splat(rho.token(), T::zero());
-        let forcing = force.map(|force| {
-            // Guo: S_i = (1 - omega/2) w_i [3 (c_i - u) + 9 (c_i.u) c_i] . F
-            let mut u_dot_f = u[0] * force[0];
-            for a in 1..L::D {
-                u_dot_f += u[a] * force[a];
-            }
-            (force, u_dot_f * T::c(3.0))
-        });
+        // Guo: S_i = (1 - omega/2) w_i [3 (c_i - u) + 9 (c_i.u) c_i] . F
+        let forcing = force.zip(u_dot_f3);
         L::for_each_direction(
             #[inline(always)]
             |i| {

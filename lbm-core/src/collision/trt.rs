@@ -4,7 +4,7 @@ use super::{Collision, check_tau};
 use crate::error::LbmError;
 use crate::lane::Lane;
 use crate::lattice::Lattice;
-use crate::moments::{c_dot, density_momentum, equilibrium_base, equilibrium_i};
+use crate::moments::{c_dot, collision_moments, equilibrium_base, equilibrium_i};
 use crate::real::Real;
 
 /// Two-relaxation-time collision: the symmetric part of f - f^eq relaxes with tau+ (viscosity),
@@ -65,29 +65,12 @@ impl<L: Lattice, T: Real> Collision<L, T> for Trt<T> {
 
     #[inline(always)]
     fn collide<V: Lane<Scalar = T>>(&self, f: &mut L::Pops<V>, force: Option<&[V; 3]>) {
-        let (rho, mut u) = density_momentum::<L, V>(f);
+        let (rho, u, u_dot_f3) = collision_moments::<L, V>(f, force);
         let one = T::one();
         let half = T::c(0.5);
-        let inv_rho = V::splat(rho.token(), one) / rho;
-        if let Some(force) = force {
-            for a in 0..L::D {
-                u[a] = (u[a] + force[a] * half) * inv_rho;
-            }
-        } else {
-            for a in 0..L::D {
-                u[a] *= inv_rho;
-            }
-        }
         let base = equilibrium_base::<L, V>(&u);
         let (wp, wm) = (self.omega_plus, self.omega_minus);
         let zero = V::splat(rho.token(), T::zero());
-        let u_dot_f3 = force.map(|force| {
-            let mut s = u[0] * force[0];
-            for a in 1..L::D {
-                s += u[a] * force[a];
-            }
-            s * T::c(3.0)
-        });
         L::for_each_direction(
             #[inline(always)]
             |i| {
