@@ -161,43 +161,58 @@ impl<L: Lattice, T: Real> Populations<L, T> {
         sums
     }
 
-    /// Copies interior edge cells into the x halo of every line (periodic in x).
+    /// Periodic in x: fills the x halo of every line with the opposite edge cells. Only the
+    /// populations the pull reads there are copied (those with c_x = +1 on the left, -1 on the
+    /// right).
     pub fn wrap_x(&mut self) {
         let stride = self.row_stride;
         let start = self.row_start();
         let nx = self.grid.nx();
-        for row in self.data_mut().chunks_exact_mut(stride) {
-            row[start] = row[start + nx];
-            row[start + nx + 1] = row[start + 1];
+        let line_len = self.line_len();
+        for line in self.data_mut().chunks_exact_mut(line_len) {
+            for (i, row) in line.chunks_exact_mut(stride).enumerate() {
+                match L::C[i][0] {
+                    1 => row[start] = row[start + nx],
+                    -1 => row[start + nx + 1] = row[start + 1],
+                    _ => {}
+                }
+            }
         }
     }
 
-    /// Copies the first and last interior lines into the y halo lines (periodic in y).
+    /// Copies rows `i` with `C[i][axis] == sign` from line `from` to line `to`.
+    fn copy_rows(&mut self, from: usize, to: usize, axis: usize, sign: i32) {
+        let stride = self.row_stride;
+        let len = self.line_len();
+        let data = self.data_mut();
+        for i in (0..L::Q).filter(|&i| L::C[i][axis] == sign) {
+            let src = from * len + i * stride;
+            data.copy_within(src..src + stride, to * len + i * stride);
+        }
+    }
+
+    /// Periodic in y: fills the y halo lines with the opposite edge lines (after [`Self::wrap_x`],
+    /// so halo corners are right). Only populations with c_y = +1 (bottom) or -1 (top) are copied.
     pub fn wrap_y(&mut self) {
         let g = self.grid;
-        let len = self.line_len();
         for zt in 0..g.nz_total() {
-            let lo = g.line_total(0, zt);
-            let hi = g.line_total(g.ny() + 1, zt);
-            let data = self.data_mut();
-            let last = g.line_total(g.ny(), zt);
-            let first = g.line_total(1, zt);
-            data.copy_within(last * len..(last + 1) * len, lo * len);
-            data.copy_within(first * len..(first + 1) * len, hi * len);
+            self.copy_rows(g.line_total(g.ny(), zt), g.line_total(0, zt), 1, 1);
+            self.copy_rows(g.line_total(1, zt), g.line_total(g.ny() + 1, zt), 1, -1);
         }
     }
 
-    /// Copies the first and last interior layers into the z halo layers (periodic in z; 3D only).
+    /// Periodic in z (3D only): fills the z halo layers with the opposite edge layers, after the
+    /// x and y wraps. Only populations with c_z = +1 (front) or -1 (back) are copied.
     pub fn wrap_z(&mut self) {
         let g = self.grid;
         if g.dim() < 3 {
             return;
         }
-        let layer = g.ny_total() * self.line_len();
         let nz = g.nz();
-        let data = self.data_mut();
-        data.copy_within(nz * layer..(nz + 1) * layer, 0);
-        data.copy_within(layer..2 * layer, (nz + 1) * layer);
+        for yt in 0..g.ny_total() {
+            self.copy_rows(g.line_total(yt, nz), g.line_total(yt, 0), 2, 1);
+            self.copy_rows(g.line_total(yt, 1), g.line_total(yt, nz + 1), 2, -1);
+        }
     }
 }
 
