@@ -117,6 +117,17 @@ impl Report {
     }
 }
 
+/// Adds the observed order of the `(n, error)` series as metric `order`, bounded to [1.9, 2.1]:
+/// the second order every scheme here should show.
+pub fn expect_second_order(report: &mut Report, series: &[(usize, f64)]) {
+    let (ns, errs): (Vec<usize>, Vec<f64>) = series.iter().copied().unzip();
+    report
+        .error
+        .insert("order".into(), observed_order(&ns, &errs));
+    report.tolerance.insert("order_min".into(), 1.9);
+    report.tolerance.insert("order_max".into(), 2.1);
+}
+
 /// Least-squares slope of log(error) against log(n), negated: the observed order of convergence.
 pub fn observed_order(ns: &[usize], errors: &[f64]) -> f64 {
     let xs: Vec<f64> = ns.iter().map(|&n| (n as f64).ln()).collect();

@@ -15,7 +15,7 @@ use serde_json::json;
 
 use super::{blank_report, relative_l2, run_to_steady};
 use crate::dispatch::Job;
-use crate::report::{Report, observed_order};
+use crate::report::{Report, expect_second_order};
 
 /// Reference cited in the reports.
 pub const REFERENCE: &str = "analytical Poiseuille profile u = F y (H - y) / (2 rho nu); halfway bounce-back exact at Lambda = 3/16 (Ginzburg & d'Humieres 2003; He, Zou, Luo & Dembo 1997, J. Stat. Phys. 87:115; refdata/lbm_analytical_and_accuracy.csv)";
@@ -185,13 +185,6 @@ pub fn report(
         // Exact scheme: only round-off and the steady-state residual remain.
         tolerance.insert("l2_velocity".into(), (1e4 * precision_eps).max(1e-10));
     }
-    if convergence && !exact {
-        let ns: Vec<usize> = runs.iter().map(|r| r.n).collect();
-        let errs: Vec<f64> = runs.iter().map(|r| r.l2_velocity).collect();
-        error.insert("order".into(), observed_order(&ns, &errs));
-        tolerance.insert("order_min".into(), 1.9);
-        tolerance.insert("order_max".into(), 2.1);
-    }
     let rows: Vec<serde_json::Value> = runs
         .iter()
         .map(|r| {
@@ -214,5 +207,9 @@ pub fn report(
     report.error = error;
     report.tolerance = tolerance;
     report.details = details;
+    if convergence && !exact {
+        let series: Vec<(usize, f64)> = runs.iter().map(|r| (r.n, r.l2_velocity)).collect();
+        expect_second_order(&mut report, &series);
+    }
     report
 }

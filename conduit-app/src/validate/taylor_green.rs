@@ -13,7 +13,7 @@ use serde_json::json;
 
 use super::{blank_report, failure_json, run_checked};
 use crate::dispatch::Job;
-use crate::report::{Report, observed_order};
+use crate::report::{Report, expect_second_order};
 
 /// Reference cited in the reports.
 pub const REFERENCE: &str = "analytical decaying Taylor-Green vortex (Taylor & Green 1937), u ~ exp(-2 nu k^2 t); expected second-order convergence in diffusive scaling (refdata/lbm_analytical_and_accuracy.csv)";
@@ -142,13 +142,7 @@ pub fn report(runs: &[TgRun], convergence: bool, dim_cells: impl Fn(usize) -> f6
         "decay_rate_error".into(),
         (last.decay_rate_ratio - 1.0).abs(),
     );
-    if convergence {
-        let ns: Vec<usize> = runs.iter().map(|r| r.n).collect();
-        let errs: Vec<f64> = runs.iter().map(|r| r.l2_velocity).collect();
-        error.insert("order".into(), observed_order(&ns, &errs));
-        tolerance.insert("order_min".into(), 1.9);
-        tolerance.insert("order_max".into(), 2.1);
-    } else {
+    if !convergence {
         tolerance.insert("decay_rate_error".into(), 0.02);
     }
     let rows: Vec<serde_json::Value> = runs
@@ -173,5 +167,9 @@ pub fn report(runs: &[TgRun], convergence: bool, dim_cells: impl Fn(usize) -> f6
     report.error = error;
     report.tolerance = tolerance;
     report.details = details;
+    if convergence {
+        let series: Vec<(usize, f64)> = runs.iter().map(|r| (r.n, r.l2_velocity)).collect();
+        expect_second_order(&mut report, &series);
+    }
     report
 }
