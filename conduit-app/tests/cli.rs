@@ -110,3 +110,40 @@ fn divergence_is_reported_not_hidden() {
     assert!(failure["step"].as_u64().unwrap() > 0);
     assert!(failure["message"].as_str().unwrap().contains("entropic"));
 }
+
+/// `validate cavity --out DIR` writes the two centreline files with the documented columns,
+/// coordinates in [0, 1] and velocities over the lid velocity (u -> 1 under the lid).
+#[test]
+fn cavity_writes_centreline_csvs() {
+    let dir = std::env::temp_dir().join(format!("conduit-cavity-{}", std::process::id()));
+    let out = conduit(&[
+        "validate",
+        "cavity",
+        "--n",
+        "33",
+        "--re",
+        "100",
+        "--json",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(out.status.code().is_some(), "no panic");
+    let u = std::fs::read_to_string(dir.join("u_vertical_centerline.csv")).unwrap();
+    let v = std::fs::read_to_string(dir.join("v_horizontal_centerline.csv")).unwrap();
+    assert_eq!(u.lines().next(), Some("y,u"));
+    assert_eq!(v.lines().next(), Some("x,v"));
+    let rows: Vec<(f64, f64)> = u
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let (a, b) = l.split_once(',').unwrap();
+            (a.parse().unwrap(), b.parse().unwrap())
+        })
+        .collect();
+    assert_eq!(rows.len(), 33);
+    assert!(rows.iter().all(|(y, _)| (0.0..=1.0).contains(y)));
+    let top = rows.last().unwrap().1;
+    assert!(top > 0.5 && top < 1.0, "u/U under the lid: {top}");
+    assert!(rows.iter().any(|(_, u)| *u < 0.0), "return flow below");
+    std::fs::remove_dir_all(&dir).ok();
+}
