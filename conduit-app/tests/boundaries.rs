@@ -1,17 +1,11 @@
 //! Boundary-condition validation through the same code the `conduit validate` cases run.
 
-use conduit_app::dispatch::{LatticeArg, OperatorArg, OperatorSpec, PrecisionArg, dispatch};
-use conduit_app::validate::cavity::{self, Cavity};
+mod common;
+
+use common::{cavity_report, spec};
+use conduit_app::dispatch::{LatticeArg, OperatorArg, PrecisionArg, dispatch};
 use conduit_app::validate::couette::Couette;
 use lbm_core::Kernel;
-
-fn spec(operator: OperatorArg, tau: f64) -> OperatorSpec {
-    OperatorSpec {
-        operator,
-        tau,
-        magic: 3.0 / 16.0,
-    }
-}
 
 /// Plane Couette flow: the linear profile u = U y / H is reproduced by halfway bounce-back with the
 /// moving-wall term to well within 1e-6 relative L2 at N = 32, for BGK and TRT at several tau
@@ -42,19 +36,7 @@ fn couette_matches_the_linear_profile() {
 /// (1982), Tables I and II (measured: 5.2e-3 and 6.0e-3).
 #[test]
 fn cavity_re100_matches_ghia() {
-    let re = 100.0;
-    let report = dispatch(
-        LatticeArg::D2q9,
-        PrecisionArg::F64,
-        spec(OperatorArg::Bgk, cavity::tau_for(re, 129)),
-        Cavity {
-            n: 129,
-            re,
-            kernel: Kernel::Simd,
-            out: None,
-        },
-    )
-    .unwrap();
+    let report = cavity_report(100.0);
     assert!(report.stable);
     let (du, dv) = (report.error["max_du_ghia"], report.error["max_dv_ghia"]);
     assert!(du <= 0.02 && dv <= 0.02, "du {du}, dv {dv}");
@@ -94,19 +76,7 @@ fn cylinder_2d1_drag_and_lift() {
 /// du 0.0122, dv 0.0094).
 #[test]
 fn cavity_re1000_matches_ghia() {
-    let re = 1000.0;
-    let report = dispatch(
-        LatticeArg::D2q9,
-        PrecisionArg::F64,
-        spec(OperatorArg::Bgk, cavity::tau_for(re, 129)),
-        Cavity {
-            n: 129,
-            re,
-            kernel: Kernel::Simd,
-            out: None,
-        },
-    )
-    .unwrap();
+    let report = cavity_report(1000.0);
     assert!(report.stable);
     let (du, dv) = (report.error["max_du_ghia"], report.error["max_dv_ghia"]);
     assert!(du <= 0.03 && dv <= 0.03, "du {du}, dv {dv}");

@@ -1,18 +1,13 @@
 //! Physics validation of the core kernel through the same code the `conduit` command runs.
 
-use conduit_app::dispatch::{LatticeArg, OperatorArg, OperatorSpec, PrecisionArg, dispatch};
+mod common;
+
+use common::spec;
+use conduit_app::dispatch::{LatticeArg, OperatorArg, PrecisionArg, dispatch};
 use conduit_app::report::observed_order;
 use conduit_app::validate::poiseuille::{self, Drive, Poiseuille};
 use conduit_app::validate::taylor_green::{CONVERGENCE_NS, TaylorGreen};
 use lbm_core::Kernel;
-
-fn spec(operator: OperatorArg, tau: f64) -> OperatorSpec {
-    OperatorSpec {
-        operator,
-        tau,
-        magic: 3.0 / 16.0,
-    }
-}
 
 /// Taylor-Green vortex, diffusive scaling: second-order convergence of the relative L2 velocity
 /// error (refdata/lbm_analytical_and_accuracy.csv: 1.964e-2, 4.848e-3, 1.218e-3 at N = 16, 32, 64

@@ -1,0 +1,33 @@
+//! Helpers shared by the conduit-app integration tests.
+
+#![allow(dead_code)]
+
+use conduit_app::dispatch::{LatticeArg, OperatorArg, OperatorSpec, PrecisionArg, dispatch};
+use conduit_app::report::Report;
+use conduit_app::validate::cavity::{self, Cavity};
+use lbm_core::Kernel;
+
+/// Operator parameters with the default TRT magic 3/16.
+pub fn spec(operator: OperatorArg, tau: f64) -> OperatorSpec {
+    OperatorSpec {
+        operator,
+        tau,
+        magic: 3.0 / 16.0,
+    }
+}
+
+/// The N = 129 BGK f64 cavity at Reynolds number `re`, as `conduit validate cavity` runs it.
+pub fn cavity_report(re: f64) -> Report {
+    dispatch(
+        LatticeArg::D2q9,
+        PrecisionArg::F64,
+        spec(OperatorArg::Bgk, cavity::tau_for(re, 129)),
+        Cavity {
+            n: 129,
+            re,
+            kernel: Kernel::Simd,
+            out: None,
+        },
+    )
+    .unwrap()
+}
