@@ -4,8 +4,10 @@
 //! (centre, velocity, angle, angular velocity, radius, density), impulse-based particle-particle
 //! and particle-wall collisions with restitution and Coulomb friction (sticking and sliding) and
 //! rotation, short-range repulsion, a uniform-cell-list broad phase (O(N)), and leap-frog
-//! integration with gravity and buoyancy. Rotation and contacts are compile-time switches
-//! ([`On`]/[`Off`]): a switched-off effect is not computed at all.
+//! integration with gravity and buoyancy; and two ways to get the hydrodynamic force: resolved
+//! momentum exchange with a D2Q9 fluid ([`DiskCoupling`]) or the explicit drag/lift/added-mass
+//! model of Wiberg & Smith ([`ExplicitForces`]). Rotation, contacts, gravity, lift and added mass
+//! are compile-time switches ([`On`]/[`Off`]): a switched-off effect is not computed at all.
 //!
 //! Two equal disks meeting head-on with e = 1 exchange their velocities:
 //!
@@ -25,6 +27,7 @@ pub mod contact;
 pub mod coupling;
 pub mod disk;
 pub mod effects;
+pub mod explicit;
 pub mod system;
 
 pub use broad_phase::near_pairs;
@@ -35,4 +38,5 @@ pub use contact::{
 pub use coupling::{DiskCoupling, Exchange, WithDisks};
 pub use disk::Disk;
 pub use effects::{Off, On, Switch};
+pub use explicit::{DragLaw, ExplicitForces, FlowField, ForceTerms, VelocityGrid};
 pub use system::{ContactEvent, Particles};

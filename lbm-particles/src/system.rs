@@ -26,6 +26,11 @@ use crate::effects::{On, Switch};
 /// Most position-correction sweeps per sub-step.
 pub const MAX_SEPARATION_SWEEPS: usize = 200;
 
+/// Skin of the contact candidate list, as a fraction of the smallest radius: pairs farther apart
+/// than the contact gap plus this skin are not visited by the correction sweeps (a final check
+/// catches any that a sweep pushed closer).
+pub const CONTACT_SKIN: f64 = 0.25;
+
 /// A contact that produced an impulse.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ContactEvent {
@@ -44,9 +49,9 @@ pub struct ContactEvent {
 }
 
 /// Disks, walls and the laws that move them. `R` switches rotation, `K` contacts (collisions and
-/// repulsion); both are on by default.
+/// repulsion), `G` gravity with buoyancy; all are on by default.
 #[derive(Clone, Debug)]
-pub struct Particles<R: Switch = On, K: Switch = On> {
+pub struct Particles<R: Switch = On, K: Switch = On, G: Switch = On> {
     /// The disks.
     pub disks: Vec<Disk>,
     /// Straight walls the disks collide with.
@@ -65,13 +70,17 @@ pub struct Particles<R: Switch = On, K: Switch = On> {
     pub contact_gap: f64,
     /// Virtual-mass coefficient C (0: off) for light disks.
     pub virtual_mass: f64,
+    /// Added-mass coefficient C_m moved to the left-hand side, (m + C_m m_f) dv/dt = F, for force
+    /// models whose F leaves out the added-mass reaction (the explicit model); 0 for the resolved
+    /// coupling, whose momentum exchange contains it.
+    pub added_mass: f64,
     time: f64,
     previous_acceleration: Vec<[f64; 3]>,
     events: Vec<ContactEvent>,
-    _effects: PhantomData<(R, K)>,
+    _effects: PhantomData<(R, K, G)>,
 }
 
-impl<R: Switch, K: Switch> Particles<R, K> {
+impl<R: Switch, K: Switch, G: Switch> Particles<R, K, G> {
     /// Disks in a domain bounded by `walls`, no gravity, default contact law, no repulsion.
     pub fn new(disks: Vec<Disk>, walls: Vec<Wall>) -> Self {
         Self {
@@ -84,6 +93,7 @@ impl<R: Switch, K: Switch> Particles<R, K> {
             substeps: 1,
             contact_gap: 0.0,
             virtual_mass: 0.0,
+            added_mass: 0.0,
             time: 0.0,
             previous_acceleration: Vec::new(),
             events: Vec::new(),
@@ -116,18 +126,22 @@ impl<R: Switch, K: Switch> Particles<R, K> {
         let mut total: Vec<[f64; 2]> = vec![[0.0; 2]; self.disks.len()];
         for _ in 0..self.substeps.max(1) {
             for (i, d) in self.disks.iter().enumerate() {
-                let w = self.buoyant_weight(d);
-                total[i] = [forces[i][0] + w[0], forces[i][1] + w[1]];
+                total[i] = forces[i];
+                if G::ON {
+                    let w = self.buoyant_weight(d);
+                    total[i] = [total[i][0] + w[0], total[i][1] + w[1]];
+                }
             }
             if K::ON {
                 self.add_repulsion(&mut total);
             }
             self.previous_acceleration
                 .resize(self.disks.len(), [0.0; 3]);
-            let c = self.virtual_mass;
+            let (c, c_m) = (self.virtual_mass, self.added_mass);
             for (i, d) in self.disks.iter_mut().enumerate() {
-                let fluid_mass = c * self.fluid_density * d.area();
-                let m = d.mass() + fluid_mass;
+                let displaced = self.fluid_density * d.area();
+                let fluid_mass = c * displaced;
+                let m = d.mass() + fluid_mass + c_m * displaced;
                 let a_prev = self.previous_acceleration[i];
                 let a = [
                     (total[i][0] + fluid_mass * a_prev[0]) / m,
@@ -178,8 +192,17 @@ impl<R: Switch, K: Switch> Particles<R, K> {
     }
 
     /// Impulses for approaching contacts, then position corrections so that nothing overlaps.
+    ///
+    /// One broad-phase pass with a skin gives the candidate pairs and disk-wall contacts; impulses
+    /// and the correction sweeps visit only those, so the phase stays O(N). A final broad-phase
+    /// pass checks that no pair outside the candidates overlaps (a disk pushed further than the
+    /// skin), and refreshes the candidates if one does.
     fn resolve_contacts(&mut self) {
-        let pairs = near_pairs(&self.disks, self.contact_gap);
+        let smallest = self.disks.iter().map(|d| d.radius).fold(f64::INFINITY, f64::min);
+        let skin = CONTACT_SKIN * smallest.min(1e300);
+        let margin = self.contact_gap.max(0.0) + skin;
+        let mut pairs = near_pairs(&self.disks, margin);
+        let mut wall_contacts = self.wall_candidates(margin);
         for &(i, j) in &pairs {
             let (head, tail) = self.disks.split_at_mut(j);
             let out = collide_pair(
@@ -200,37 +223,62 @@ impl<R: Switch, K: Switch> Particles<R, K> {
                 });
             }
         }
-        for (i, d) in self.disks.iter_mut().enumerate() {
-            for (k, w) in self.walls.iter().enumerate() {
-                let out = collide_wall(d, w, self.law, self.contact_gap, R::ON);
-                if out.regime != Regime::None {
-                    self.events.push(ContactEvent {
-                        time: self.time,
-                        first: i,
-                        second: None,
-                        wall: Some(k),
-                        regime: out.regime,
-                        normal_impulse: out.normal,
-                    });
-                }
+        for &(i, k) in &wall_contacts {
+            let out = collide_wall(
+                &mut self.disks[i],
+                &self.walls[k],
+                self.law,
+                self.contact_gap,
+                R::ON,
+            );
+            if out.regime != Regime::None {
+                self.events.push(ContactEvent {
+                    time: self.time,
+                    first: i,
+                    second: None,
+                    wall: Some(k),
+                    regime: out.regime,
+                    normal_impulse: out.normal,
+                });
             }
         }
         // Sweeps settle chains of overlaps (each sweep fixes every pair it sees; pushing one pair
         // apart can make a neighbour overlap, so repeat until none is left, within a bound).
-        for _ in 0..MAX_SEPARATION_SWEEPS {
+        let mut sweeps = 0;
+        while sweeps < MAX_SEPARATION_SWEEPS {
             let mut moved = false;
-            for &(i, j) in &near_pairs(&self.disks, 0.0) {
+            for &(i, j) in &pairs {
                 let (head, tail) = self.disks.split_at_mut(j);
                 moved |= separate_pair(&mut head[i], &mut tail[0]);
             }
-            for d in &mut self.disks {
-                for w in &self.walls {
-                    moved |= separate_wall(d, w);
-                }
+            for &(i, k) in &wall_contacts {
+                moved |= separate_wall(&mut self.disks[i], &self.walls[k]);
             }
-            if !moved {
+            sweeps += 1;
+            if moved {
+                continue;
+            }
+            let overlapping = near_pairs(&self.disks, 0.0);
+            let missed = overlapping.iter().any(|p| pairs.binary_search(p).is_err());
+            let wall_missed = self.wall_candidates(0.0).iter().any(|c| !wall_contacts.contains(c));
+            if !missed && !wall_missed {
                 break;
             }
+            pairs = near_pairs(&self.disks, margin);
+            wall_contacts = self.wall_candidates(margin);
         }
+    }
+
+    /// (disk, wall) pairs whose gap is below `margin`.
+    fn wall_candidates(&self, margin: f64) -> Vec<(usize, usize)> {
+        let mut out = Vec::new();
+        for (i, d) in self.disks.iter().enumerate() {
+            for (k, w) in self.walls.iter().enumerate() {
+                if w.distance(d.center) - d.radius < margin {
+                    out.push((i, k));
+                }
+            }
+        }
+        out
     }
 }
