@@ -65,42 +65,48 @@ fn step_cost(c: &mut Criterion) {
 }
 
 fn contact_scaling(c: &mut Criterion) {
-    let mut group = c.benchmark_group("particles/contacts");
-    group.sample_size(20);
-    for n in [1_000usize, 10_000] {
-        // Disks of radius 0.4 on a jittered square lattice of spacing 0.82 (gap 0.02 +- 0.1),
-        // moving: a dense granular packing where most neighbours touch, approach or overlap, so
-        // impulses and position corrections are exercised for every disk.
-        let side = (n as f64).sqrt().ceil() as usize;
-        let disks: Vec<Disk> = (0..n)
-            .map(|k| {
-                let (i, j) = ((k % side) as f64, (k / side) as f64);
-                let jitter = ((k * 7919) % 97) as f64 / 97.0 - 0.5;
-                let mut d = Disk::at_rest(
-                    [1.0 + 0.82 * i + 0.1 * jitter, 1.0 + 0.82 * j - 0.1 * jitter],
-                    0.4,
-                    2.5,
-                );
-                d.velocity = [jitter, -jitter];
-                d
-            })
-            .collect();
-        let l = 0.82 * side as f64 + 2.0;
-        group.throughput(Throughput::Elements(n as u64));
-        let p: Particles = Particles::new(disks, Wall::box_walls(l, l).to_vec());
-        let zeros = vec![[0.0; 2]; n];
-        let torques = vec![0.0; n];
-        // Every iteration starts from the same state, so 1,000 and 10,000 disks are measured on
-        // the same kind of configuration (a state left to evolve would drift between the two).
-        group.bench_with_input(BenchmarkId::new("step", n), &n, |b, _| {
-            b.iter_batched_ref(
-                || p.clone(),
-                |p| p.step(0.01, &zeros, &torques),
-                BatchSize::LargeInput,
-            )
-        });
+    // Disks of radius 0.4 on a jittered square lattice: spacing 0.82 (gap 0.02 +- 0.1) is a dense
+    // packing where most neighbours touch, approach or overlap, so impulses and position
+    // corrections are exercised for every disk; spacing 1.2 is a dilute granular gas where a few
+    // pairs collide.
+    for (label, spacing) in [("dense", 0.82), ("dilute", 1.2)] {
+        let mut group = c.benchmark_group(format!("particles/contacts-{label}"));
+        group.sample_size(20);
+        for n in [1_000usize, 10_000] {
+            let side = (n as f64).sqrt().ceil() as usize;
+            let disks: Vec<Disk> = (0..n)
+                .map(|k| {
+                    let (i, j) = ((k % side) as f64, (k / side) as f64);
+                    let jitter = ((k * 7919) % 97) as f64 / 97.0 - 0.5;
+                    let mut d = Disk::at_rest(
+                        [
+                            1.0 + spacing * i + 0.1 * jitter,
+                            1.0 + spacing * j - 0.1 * jitter,
+                        ],
+                        0.4,
+                        2.5,
+                    );
+                    d.velocity = [jitter, -jitter];
+                    d
+                })
+                .collect();
+            let l = spacing * side as f64 + 2.0;
+            group.throughput(Throughput::Elements(n as u64));
+            let p: Particles = Particles::new(disks, Wall::box_walls(l, l).to_vec());
+            let zeros = vec![[0.0; 2]; n];
+            let torques = vec![0.0; n];
+            // Every iteration starts from the same state, so 1,000 and 10,000 disks are measured
+            // on the same kind of configuration (a state left to evolve would drift).
+            group.bench_with_input(BenchmarkId::new("step", n), &n, |b, _| {
+                b.iter_batched_ref(
+                    || p.clone(),
+                    |p| p.step(0.01, &zeros, &torques),
+                    BatchSize::LargeInput,
+                )
+            });
+        }
+        group.finish();
     }
-    group.finish();
 }
 
 criterion_group!(benches, step_cost, contact_scaling);
