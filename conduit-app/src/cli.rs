@@ -10,6 +10,8 @@ use crate::dispatch::{
     lattice_name,
 };
 use crate::report::Report;
+use crate::run::{self, Run as ConduitRun, checkpoint, summary};
+use crate::scene::Scene;
 use crate::validate::cavity::{self, Cavity};
 use crate::validate::couette::Couette;
 use crate::validate::cylinder::{self, Cylinder, CylinderCase};
@@ -40,6 +42,58 @@ pub enum Command {
     Validate(Case),
     /// Run the bare stream-collide kernel on a periodic box and report MLUPS.
     Bench(BenchArgs),
+    /// Scene files: print the default scene.
+    Scene(SceneArgs),
+    /// Run a conduit scene (no file: the default scene, the paper's case).
+    Run(RunArgs),
+    /// Continue a run from a checkpoint written by `run --checkpoint-every`.
+    Resume(ResumeArgs),
+}
+
+/// `scene` options.
+#[derive(Debug, Args)]
+pub struct SceneArgs {
+    /// Print the default scene, commented, to copy and edit.
+    #[arg(long)]
+    pub print_default: bool,
+    /// Check a scene file and print its derived lattice parameters.
+    #[arg(long)]
+    pub check: Option<std::path::PathBuf>,
+}
+
+/// `run` options.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Scene file (TOML); the default scene when left out.
+    pub scene: Option<std::path::PathBuf>,
+    /// Output folder: trajectories.csv, collisions.csv, fields/, trajectories.png, summary.json.
+    #[arg(long)]
+    pub out: Option<std::path::PathBuf>,
+    /// Validate the scene, print the derived lattice parameters, and stop.
+    #[arg(long)]
+    pub dry_run: bool,
+    /// Write a checkpoint into the output folder every N steps.
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    pub checkpoint_every: Option<u64>,
+    /// No progress display.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// `resume` options.
+#[derive(Debug, Args)]
+pub struct ResumeArgs {
+    /// Checkpoint file.
+    pub checkpoint: std::path::PathBuf,
+    /// Output folder (default: the checkpoint's folder).
+    #[arg(long)]
+    pub out: Option<std::path::PathBuf>,
+    /// Write further checkpoints every N steps.
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    pub checkpoint_every: Option<u64>,
+    /// No progress display.
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 /// Validation cases.
@@ -544,6 +598,45 @@ pub fn execute(cli: &Cli) -> Result<Report> {
             report.judge();
             Ok(report)
         }
+        Command::Scene(a) => scene_command(a, cli.json),
+        Command::Run(a) => {
+            let scene = match &a.scene {
+                Some(path) => Scene::from_file(path)?,
+                None => Scene::default(),
+            };
+            let run = ConduitRun::new(scene)?;
+            let options = run_options(a.out.clone(), a.checkpoint_every, a.quiet);
+            if a.dry_run {
+                let text = summary::describe(&run);
+                if cli.json {
+                    eprint!("{text}");
+                } else {
+                    print!("{text}");
+                }
+                let mut report = summary::report(&run, rayon::current_num_threads());
+                report.case = "conduit-dry-run".into();
+                report.passed = true;
+                return Ok(report);
+            }
+            finish_run(run, &options, cli.json, false)
+        }
+        Command::Resume(a) => {
+            let run = checkpoint::read(&a.checkpoint)?;
+            let out = a.out.clone().or_else(|| {
+                a.checkpoint
+                    .parent()
+                    .map(|p| {
+                        if p.as_os_str().is_empty() {
+                            std::path::Path::new(".")
+                        } else {
+                            p
+                        }
+                    })
+                    .map(|p| p.to_path_buf())
+            });
+            let options = run_options(out, a.checkpoint_every, a.quiet);
+            finish_run(run, &options, cli.json, true)
+        }
         Command::Bench(a) => {
             check_n(a.n)?;
             let sp = spec(&a.op, a.tau)?;
@@ -564,4 +657,72 @@ pub fn execute(cli: &Cli) -> Result<Report> {
             Ok(report)
         }
     }
+}
+
+fn scene_command(a: &SceneArgs, json: bool) -> Result<Report> {
+    if a.print_default {
+        print!("{}", crate::scene::DEFAULT_SCENE);
+    }
+    let scene = match &a.check {
+        Some(path) => Scene::from_file(path)?,
+        None if a.print_default => {
+            // Printing the default scene is the whole job; report it as a passed dry run.
+            Scene::default()
+        }
+        None => bail!("scene: give --print-default or --check FILE"),
+    };
+    let run = ConduitRun::new(scene)?;
+    if a.check.is_some() {
+        let text = summary::describe(&run);
+        if json {
+            eprint!("{text}");
+        } else {
+            print!("{text}");
+        }
+    }
+    let mut report = summary::report(&run, rayon::current_num_threads());
+    report.case = "conduit-scene".into();
+    report.passed = true;
+    Ok(report)
+}
+
+fn run_options(
+    out: Option<std::path::PathBuf>,
+    checkpoint_every: Option<u64>,
+    quiet: bool,
+) -> run::Options {
+    run::Options {
+        out,
+        checkpoint_every,
+        progress_bar: true,
+        progress: !quiet,
+    }
+}
+
+fn finish_run(
+    mut run: ConduitRun,
+    options: &run::Options,
+    json: bool,
+    resumed: bool,
+) -> Result<Report> {
+    if options.checkpoint_every.is_some() && options.out.is_none() {
+        bail!("--checkpoint-every needs --out DIR (the checkpoints are written there)");
+    }
+    let text = summary::describe(&run);
+    if resumed {
+        eprintln!("resuming at step {}", run.outcome().steps);
+    }
+    if json || !options.progress {
+        eprint!("{text}");
+    } else {
+        print!("{text}");
+    }
+    run.run_to_end(options)?;
+    if let Some(out) = &options.out {
+        summary::write_all(&mut run, out)?;
+    }
+    if let Some(f) = &run.outcome().failure {
+        eprintln!("stopped: {f}");
+    }
+    Ok(summary::report(&run, rayon::current_num_threads()))
 }

@@ -18,4 +18,6 @@ pub mod bench;
 pub mod cli;
 pub mod dispatch;
 pub mod report;
+pub mod run;
+pub mod scene;
 pub mod validate;

@@ -81,10 +81,19 @@ pub enum Side<T> {
     Wall([T; 3]),
     /// Zou-He velocity inlet with a profile normal to the side (D2Q9).
     Velocity(Profile),
+    /// Bounce-back velocity inlet (Ladd 1994's moving-wall rule with the profile's normal
+    /// velocity and the node's density): the inlet lies halfway between the halo and the first
+    /// node, like a wall; more robust than Zou-He close to tau = 1/2 (D2Q9 and 3D alike).
+    Inflow(Profile),
     /// Zou-He pressure boundary holding density rho (p = rho / 3), zero tangential velocity (D2Q9).
     Pressure(T),
     /// Do-nothing outflow: zero normal gradient of the incoming populations.
     Outflow,
+    /// Anti-bounce-back pressure outlet holding density rho halfway between the last node and
+    /// the halo (Ginzburg, Verhaeghe & d'Humieres 2008, Commun. Comput. Phys. 3:427): f_i =
+    /// -f*_opp + 2 w_i rho (1 + (c_i.u)^2 / (2 cs^4) - u^2 / (2 cs^2)), u the node's velocity;
+    /// more robust than Zou-He close to tau = 1/2, and the tangential velocity stays free.
+    OpenPressure(T),
 }
 
 /// The six sides of a box domain: periodic by default.
@@ -162,6 +171,8 @@ impl<T: Real> DomainSides<T> {
                 }
                 Side::Pressure(rho) => self.fill_zou_he(f, face, ZouHe::Pressure(rho.f64())),
                 Side::Outflow => self.fill_outflow(f, face),
+                Side::Inflow(profile) => self.fill_inflow(f, face, profile, time),
+                Side::OpenPressure(rho) => self.fill_open_pressure(f, face, rho.f64()),
                 Side::Periodic | Side::Wall(_) => {}
             }
         }
@@ -299,6 +310,69 @@ impl<T: Real> DomainSides<T> {
                     opp + rho * u_n / 6.0 + 0.5 * rho * u_t - 0.5 * along
                 };
                 set_ghost(f, i, cell, T::c(value));
+            }
+        });
+    }
+
+    fn fill_inflow<L: Lattice>(
+        &self,
+        f: &mut Populations<L, T>,
+        face: Face,
+        profile: Profile,
+        time: u64,
+    ) {
+        let grid = *f.grid();
+        let (axis, inward) = (face.axis(), face.inward());
+        let tangential = usize::from(axis == 0);
+        let height = [grid.nx(), grid.ny(), grid.nz()][tangential] as f64;
+        Self::for_each_node(&grid, face, |cell| {
+            // At a wall corner the wall's diagonal stays: it already bounced back.
+            let wall = match self.corner::<L>(&grid, face, cell) {
+                Corner::Wall(wall) => Some(wall),
+                _ => None,
+            };
+            let from_wall = |i: usize| wall.is_some_and(|w| L::C[i][w.axis()] == w.inward());
+            let u_n = profile.velocity(cell[tangential] as f64 + 0.5, height, time);
+            // The node's own density (collision conserves it) scales the injected momentum, so
+            // the inlet sets the velocity rather than the mass flux rho0 u: with rho0 = 1 and a
+            // do-nothing outlet the density would drift up and the velocity down.
+            let rho: f64 = (0..L::Q).map(|i| own(f, i, cell).f64()).sum();
+            for i in (0..L::Q).filter(|&i| L::C[i][axis] == inward && !from_wall(i)) {
+                // c_i . u with u = u_n along the inward normal: c_i[axis] * inward = 1.
+                let ladd = 2.0 * L::W[i] * rho * u_n / L::CS2;
+                let value = own(f, L::OPPOSITE[i], cell) + T::c(ladd);
+                set_ghost(f, i, cell, value);
+            }
+        });
+    }
+
+    fn fill_open_pressure<L: Lattice>(&self, f: &mut Populations<L, T>, face: Face, rho: f64) {
+        let grid = *f.grid();
+        let (axis, inward) = (face.axis(), face.inward());
+        Self::for_each_node(&grid, face, |cell| {
+            let wall = match self.corner::<L>(&grid, face, cell) {
+                Corner::Wall(wall) => Some(wall),
+                _ => None,
+            };
+            let from_wall = |i: usize| wall.is_some_and(|w| L::C[i][w.axis()] == w.inward());
+            let (mut density, mut momentum) = (0.0, [0.0f64; 3]);
+            for i in 0..L::Q {
+                let v = own(f, i, cell).f64();
+                density += v;
+                for a in 0..L::D {
+                    momentum[a] += v * L::C[i][a] as f64;
+                }
+            }
+            let u = momentum.map(|m| m / density);
+            let u2: f64 = u.iter().map(|v| v * v).sum();
+            for i in (0..L::Q).filter(|&i| L::C[i][axis] == inward && !from_wall(i)) {
+                let cu: f64 = (0..L::D).map(|a| L::C[i][a] as f64 * u[a]).sum();
+                let even = 2.0
+                    * L::W[i]
+                    * rho
+                    * (1.0 + cu * cu / (2.0 * L::CS2 * L::CS2) - u2 / (2.0 * L::CS2));
+                let value = T::c(even) - own(f, L::OPPOSITE[i], cell);
+                set_ghost(f, i, cell, value);
             }
         });
     }

@@ -210,3 +210,48 @@ fn momentum_exchange_balances_the_body_force() {
         f[0]
     );
 }
+
+/// A bounce-back velocity inlet with a parabolic profile and a pressure outlet (Zou-He or
+/// anti-bounce-back) carry plane Poiseuille flow: mid-channel the profile is the analytical
+/// parabola u = 4 U s (H - s) / H^2 (s = y + 1/2 between halfway walls), within the O(Ma^2)
+/// compressibility of the pressure drop and the O(dx^2) error of halfway bounce-back at tau = 0.8
+/// (Ginzburg & d'Humieres 2003). With the zero-gradient outflow instead, the mean density grows
+/// by 16% every 3000 steps here: no side fixes the pressure level.
+#[test]
+fn bounce_back_inlet_carries_poiseuille_flow() {
+    for outlet in [Side::Pressure(1.0), Side::OpenPressure(1.0)] {
+        poiseuille_through(outlet);
+    }
+}
+
+fn poiseuille_through(outlet: Side<f64>) {
+    let (nx, ny, peak) = (48usize, 16usize, 0.02);
+    let g = Grid::new_2d(nx, ny).unwrap();
+    let profile = Profile::new(Shape::Parabolic, peak);
+    let sides = DomainSides::closed_box()
+        .with(Face::XMin, Side::Inflow(profile))
+        .with(Face::XMax, outlet);
+    let mut sim =
+        Simulation::<D2Q9, f64, _>::new(g, Bgk::<f64>::new(0.8).unwrap()).with_halo(sides);
+    sim.populations_mut().fill_equilibrium(|_, y, _| {
+        (
+            1.0,
+            [profile.velocity(y as f64 + 0.5, ny as f64, 0), 0.0, 0.0],
+        )
+    });
+    sim.run(12_000);
+    let h = ny as f64;
+    let (mut num, mut den) = (0.0, 0.0);
+    for y in 0..ny {
+        let s = y as f64 + 0.5;
+        let exact = 4.0 * peak * s * (h - s) / (h * h);
+        let u = sim.macroscopic(nx / 2, y, 0).1[0];
+        num += (u - exact).powi(2);
+        den += exact * exact;
+    }
+    let l2 = (num / den).sqrt();
+    assert!(l2 < 1e-2, "{outlet:?}: relative L2 {l2}");
+    // The inlet prescribes the velocity half a cell before the first node: the node carries it.
+    let inlet = sim.macroscopic(0, ny / 2, 0).1[0];
+    assert!((inlet / profile.velocity(ny as f64 / 2.0 + 0.5, h, 0) - 1.0).abs() < 2e-2);
+}

@@ -118,6 +118,12 @@ where
         self.time
     }
 
+    /// Sets the step counter, for a restart from a checkpoint (the populations are restored
+    /// through [`Simulation::populations_mut`]).
+    pub fn set_time(&mut self, time: u64) {
+        self.time = time;
+    }
+
     /// The code path in use.
     pub fn kernel(&self) -> Kernel {
         self.kernel

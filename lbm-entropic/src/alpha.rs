@@ -45,7 +45,9 @@ pub enum AlphaStatus {
     PositivityLimited,
     /// The iteration limit was reached: alpha = the bracket end where H has not grown.
     Unconverged,
-    /// Some population of f was not positive and finite, H is undefined: alpha = 2 (BGK).
+    /// Some population of f was not positive and finite, H is undefined: the solver returns
+    /// alpha = 2 (BGK); the [`crate::Entropic`] operator instead relaxes such a node fully to
+    /// f^eq (the positivity rule of Brownlee, Gorban & Levesley 2007).
     NonPositive,
 }
 

@@ -7,7 +7,7 @@ use core::marker::PhantomData;
 use lbm_core::moments::{c_dot, collision_moments};
 use lbm_core::{Collision, Lane, Lattice, LbmError, Real};
 
-use crate::alpha::AlphaSolver;
+use crate::alpha::{AlphaSolver, AlphaStatus};
 use crate::equilibrium::{EquilibriumForm, Polynomial};
 use crate::stats::{BlockStats, EntropicStats, SharedStats};
 
@@ -161,7 +161,14 @@ impl<T: Real, E: EquilibriumForm> Entropic<T, E> {
             }
             let outcome = self.solver.solve(&node[..L::Q], &node_eq[..L::Q], L::W);
             block.record(outcome.alpha, outcome.iterations, outcome.status);
-            *slot = T::c(outcome.alpha);
+            *slot = if outcome.status == AlphaStatus::NonPositive {
+                // Positivity rule (Brownlee, Gorban & Levesley 2007, Phys. Rev. E 75:036711):
+                // a node with a non-positive population has no entropy; it is relaxed fully to
+                // f^eq (alpha beta = 1), which is positive, instead of over-relaxed past it.
+                T::c(1.0) / self.beta
+            } else {
+                T::c(outcome.alpha)
+            };
         }
         self.stats.flush(&block);
         V::load(token, &alpha[..V::LANES])

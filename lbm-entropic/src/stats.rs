@@ -23,7 +23,7 @@ pub struct EntropicStats {
     pub positivity_limited: u64,
     /// Fallback: iteration limit, alpha = safe end of the bracket.
     pub unconverged: u64,
-    /// Fallback: a non-positive or non-finite population, alpha = 2.
+    /// Fallback: a non-positive or non-finite population; the operator relaxes the node to f^eq.
     pub non_positive: u64,
     /// Smallest alpha at a solved node (infinity if none).
     pub alpha_min: f64,

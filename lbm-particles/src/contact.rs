@@ -38,6 +38,7 @@ impl Default for ContactLaw {
 }
 
 /// Whether the tangential impulse stuck or slid.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Regime {
     /// The bodies were separating or not touching: no impulse.
@@ -161,6 +162,7 @@ pub fn collide_pair(
 }
 
 /// A straight resting wall: the points p with (p - point) . normal >= 0 are fluid.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Wall {
     /// A point on the wall.
@@ -273,6 +275,7 @@ pub fn separate_wall(disk: &mut Disk, wall: &Wall) -> bool {
 /// Short-range repulsion (Glowinski et al. 2001, J. Comput. Phys. 169:363, eq. 2.8 style): a force of
 /// magnitude stiffness ((range - gap) / range)^2 along the line of centres when the gap is below
 /// `range`, zero beyond, so that approaching disks are slowed before they can overlap.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Repulsion {
     /// Gap below which the force acts (about one lattice cell).

@@ -28,6 +28,7 @@ use lbm_core::{CellFlags, D2Q9, HaloRule, Lattice, Populations, Real};
 use crate::disk::{Disk, cross};
 
 /// Which momentum-exchange formula adds up the force on the links.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Exchange {
     /// Galilean invariant (Wen et al. 2014): the default.
@@ -43,6 +44,7 @@ const NONE: u32 = u32::MAX;
 type OwnedCell = (usize, u32);
 
 /// Disks seen by the fluid: who covers which cell, and the force and torque of the last step.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Clone, Debug)]
 pub struct DiskCoupling {
     nx: usize,

@@ -27,6 +27,7 @@ use crate::effects::{On, Switch};
 
 /// Drag coefficient C_D as a function of the particle Reynolds number Re = |v_r| 2 r / nu.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum DragLaw {
     /// Circular cylinder (the 2D disk): Lamb's Oseen solution C_D = 8 pi / (Re (2.002 - ln Re))
     /// below Re = 1 (Lamb 1911, Phil. Mag. 21:112) and White's fit C_D = 1 + 10 Re^(-2/3) for
@@ -44,9 +45,7 @@ impl DragLaw {
     /// C_D at Reynolds number `re` (> 0).
     pub fn coefficient(self, re: f64) -> f64 {
         match self {
-            DragLaw::Cylinder if re < 1.0 => {
-                8.0 * core::f64::consts::PI / (re * (2.002 - re.ln()))
-            }
+            DragLaw::Cylinder if re < 1.0 => 8.0 * core::f64::consts::PI / (re * (2.002 - re.ln())),
             DragLaw::Cylinder => 1.0 + 10.0 * re.powf(-2.0 / 3.0),
             DragLaw::Sphere if re < 1000.0 => 24.0 / re * (1.0 + 0.15 * re.powf(0.687)),
             DragLaw::Sphere => 0.44,
@@ -145,6 +144,8 @@ pub const DEFAULT_ADDED_MASS_COEFFICIENT: f64 = 1.0;
 /// velocity each disk saw at the last step (for du/dt). `L` switches lift, `M` added mass, `R` the
 /// torque.
 #[derive(Clone, Debug)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(bound = ""))]
 pub struct ExplicitForces<L: Switch = On, M: Switch = On, R: Switch = On> {
     /// Drag coefficient law.
     pub drag: DragLaw,
@@ -206,7 +207,12 @@ impl<L: Switch, M: Switch, R: Switch> ExplicitForces<L, M, R> {
 
     /// The force terms on each disk from `field`, `dt` being the time since the previous call (for
     /// du/dt; the first call takes du/dt = 0).
-    pub fn terms<F: FlowField>(&mut self, disks: &[Disk], field: &F, dt: f64) -> Vec<ForceTerms> {
+    pub fn terms<F: FlowField + ?Sized>(
+        &mut self,
+        disks: &[Disk],
+        field: &F,
+        dt: f64,
+    ) -> Vec<ForceTerms> {
         self.previous_fluid_velocity.resize(disks.len(), None);
         let rho = self.fluid_density;
         disks
@@ -255,7 +261,7 @@ impl<L: Switch, M: Switch, R: Switch> ExplicitForces<L, M, R> {
     }
 
     /// Total force and torque on each disk from `field`, written into `forces` and `torques`.
-    pub fn forces<F: FlowField>(
+    pub fn forces<F: FlowField + ?Sized>(
         &mut self,
         disks: &[Disk],
         field: &F,

@@ -33,6 +33,7 @@ pub const CONTACT_SKIN: f64 = 0.25;
 
 /// A contact that produced an impulse.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ContactEvent {
     /// Simulated time of the sub-step.
     pub time: f64,
@@ -51,6 +52,8 @@ pub struct ContactEvent {
 /// Disks, walls and the laws that move them. `R` switches rotation, `K` contacts (collisions and
 /// repulsion), `G` gravity with buoyancy; all are on by default.
 #[derive(Clone, Debug)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(bound = ""))]
 pub struct Particles<R: Switch = On, K: Switch = On, G: Switch = On> {
     /// The disks.
     pub disks: Vec<Disk>,
@@ -77,6 +80,8 @@ pub struct Particles<R: Switch = On, K: Switch = On, G: Switch = On> {
     time: f64,
     previous_acceleration: Vec<[f64; 3]>,
     events: Vec<ContactEvent>,
+    #[cfg_attr(feature = "serde", serde(skip))]
+    contact_seconds: f64,
     _effects: PhantomData<(R, K, G)>,
 }
 
@@ -97,6 +102,7 @@ impl<R: Switch, K: Switch, G: Switch> Particles<R, K, G> {
             time: 0.0,
             previous_acceleration: Vec::new(),
             events: Vec::new(),
+            contact_seconds: 0.0,
             _effects: PhantomData,
         }
     }
@@ -104,6 +110,11 @@ impl<R: Switch, K: Switch, G: Switch> Particles<R, K, G> {
     /// Simulated time.
     pub fn time(&self) -> f64 {
         self.time
+    }
+
+    /// Wall-clock seconds spent resolving contacts so far (0 with contacts off).
+    pub fn contact_seconds(&self) -> f64 {
+        self.contact_seconds
     }
 
     /// The contacts since the last call (and clears them).
@@ -163,7 +174,9 @@ impl<R: Switch, K: Switch, G: Switch> Particles<R, K, G> {
             }
             self.time += sub;
             if K::ON {
+                let start = std::time::Instant::now();
                 self.resolve_contacts();
+                self.contact_seconds += start.elapsed().as_secs_f64();
             }
         }
     }
@@ -198,7 +211,11 @@ impl<R: Switch, K: Switch, G: Switch> Particles<R, K, G> {
     /// pass checks that no pair outside the candidates overlaps (a disk pushed further than the
     /// skin), and refreshes the candidates if one does.
     fn resolve_contacts(&mut self) {
-        let smallest = self.disks.iter().map(|d| d.radius).fold(f64::INFINITY, f64::min);
+        let smallest = self
+            .disks
+            .iter()
+            .map(|d| d.radius)
+            .fold(f64::INFINITY, f64::min);
         let skin = CONTACT_SKIN * smallest.min(1e300);
         let margin = self.contact_gap.max(0.0) + skin;
         let mut pairs = near_pairs(&self.disks, margin);
@@ -260,7 +277,10 @@ impl<R: Switch, K: Switch, G: Switch> Particles<R, K, G> {
             }
             let overlapping = near_pairs(&self.disks, 0.0);
             let missed = overlapping.iter().any(|p| pairs.binary_search(p).is_err());
-            let wall_missed = self.wall_candidates(0.0).iter().any(|c| !wall_contacts.contains(c));
+            let wall_missed = self
+                .wall_candidates(0.0)
+                .iter()
+                .any(|c| !wall_contacts.contains(c));
             if !missed && !wall_missed {
                 break;
             }

@@ -164,7 +164,11 @@ fn lift_in_a_linear_shear_is_four_rho_r2_cl_u_s() {
     let mut model: ExplicitForces<On, Off, Off> = ExplicitForces::new(RHO, NU);
     let t = model.terms(&[disk], &field, 1.0)[0];
     let exact = RHO * r * model.lift_coefficient * 4.0 * u0 * shear * r;
-    assert!((t.lift[1] - exact).abs() < 1e-12 * exact, "{} vs {exact}", t.lift[1]);
+    assert!(
+        (t.lift[1] - exact).abs() < 1e-12 * exact,
+        "{} vs {exact}",
+        t.lift[1]
+    );
     assert_eq!(t.lift[0], 0.0);
 
     // A disk moving with the fluid at its centre feels no lift (|v_rT| = |v_rB|).
@@ -192,7 +196,11 @@ fn torque_in_solid_body_rotation_is_the_rotlet() {
     let at_rest = Disk::at_rest(c, r, 2.5);
     let exact = 4.0 * std::f64::consts::PI * RHO * NU * r * r * omega;
     let t = model.terms(&[at_rest], &field, 1.0)[0];
-    assert!((t.torque - exact).abs() < 1e-12 * exact, "{} vs {exact}", t.torque);
+    assert!(
+        (t.torque - exact).abs() < 1e-12 * exact,
+        "{} vs {exact}",
+        t.torque
+    );
     let mut spinning = at_rest;
     spinning.omega = omega;
     assert!(model.terms(&[spinning], &field, 1.0)[0].torque.abs() < 1e-18);

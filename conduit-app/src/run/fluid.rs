@@ -1,0 +1,308 @@
+//! The fluid side of a conduit run: a D2Q9 channel (power-law or other inlet profile by Zou-He,
+//! do-nothing outlet, halfway bounce-back bed and roof), monomorphised once per operator and per
+//! disk coupling (none, or resolved disks), and driven through one trait object per step.
+
+use std::time::Instant;
+
+use anyhow::{Result, ensure};
+use lbm_boundaries::{DomainSides, Face, Profile, Shape, Side};
+use lbm_core::{CellFlags, Collision, D2Q9, Grid, HaloRule, HealthError, Populations, Simulation};
+use lbm_entropic::EntropicStats;
+use lbm_particles::{Disk, DiskCoupling, FlowField};
+
+use crate::dispatch::OperatorStats;
+use crate::scene::{InletRule, OutletRule};
+
+/// Disks as the fluid sees them: none (a zero-sized type, the bare kernel) or resolved.
+pub trait DiskLink: Send + Sync + 'static {
+    /// Whether disks block the fluid.
+    const ACTIVE: bool;
+    /// Covering, refill, moving bounce-back and momentum exchange.
+    fn apply(&mut self, f: &mut Populations<D2Q9, f64>);
+    /// The coupling, if any.
+    fn coupling(&self) -> Option<&DiskCoupling>;
+    /// The coupling, if any.
+    fn coupling_mut(&mut self) -> Option<&mut DiskCoupling>;
+}
+
+/// No disks in the fluid.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct NoDisks;
+
+impl DiskLink for NoDisks {
+    const ACTIVE: bool = false;
+    fn apply(&mut self, _f: &mut Populations<D2Q9, f64>) {}
+    fn coupling(&self) -> Option<&DiskCoupling> {
+        None
+    }
+    fn coupling_mut(&mut self) -> Option<&mut DiskCoupling> {
+        None
+    }
+}
+
+impl DiskLink for DiskCoupling {
+    const ACTIVE: bool = true;
+    fn apply(&mut self, f: &mut Populations<D2Q9, f64>) {
+        DiskCoupling::apply(self, f);
+    }
+    fn coupling(&self) -> Option<&DiskCoupling> {
+        Some(self)
+    }
+    fn coupling_mut(&mut self) -> Option<&mut DiskCoupling> {
+        Some(self)
+    }
+}
+
+/// The conduit's halo rule: the domain sides, then the disks, each timed.
+#[derive(Clone, Debug)]
+pub struct ConduitHalo<D> {
+    sides: DomainSides<f64>,
+    disks: D,
+    boundary_seconds: f64,
+    coupling_seconds: f64,
+}
+
+impl<D: DiskLink> HaloRule<D2Q9, f64> for ConduitHalo<D> {
+    fn fill(&mut self, f: &mut Populations<D2Q9, f64>, time: u64) {
+        let start = Instant::now();
+        self.sides.fill(f, time);
+        self.boundary_seconds += start.elapsed().as_secs_f64();
+        if D::ACTIVE {
+            let start = Instant::now();
+            self.disks.apply(f);
+            self.coupling_seconds += start.elapsed().as_secs_f64();
+        }
+    }
+}
+
+/// The conduit's sides: `profile` at the inlet (x = 0) by bounce-back or Zou-He, pressure or
+/// zero-gradient outlet, walls at rest.
+pub fn conduit_sides(profile: Profile, rule: InletRule, outlet: OutletRule) -> DomainSides<f64> {
+    let inlet = match rule {
+        InletRule::BounceBack => Side::Inflow(profile),
+        InletRule::ZouHe => Side::Velocity(profile),
+    };
+    let outlet = match outlet {
+        OutletRule::Pressure => Side::OpenPressure(1.0),
+        OutletRule::ZeroGradient => Side::Outflow,
+    };
+    DomainSides::closed_box()
+        .with(Face::XMin, inlet)
+        .with(Face::XMax, outlet)
+}
+
+/// Seconds per phase so far.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct FluidTimes {
+    /// Stream-collide (everything in the step that is not a side or a disk).
+    pub fluid: f64,
+    /// Domain sides.
+    pub boundaries: f64,
+    /// Disk coupling (rasterisation, refill, moving bounce-back, momentum exchange).
+    pub coupling: f64,
+}
+
+/// One fluid, whatever its operator and coupling.
+pub trait FluidSide: Send {
+    /// One step.
+    fn step(&mut self);
+    /// Steps done.
+    fn time(&self) -> u64;
+    /// Grid size.
+    fn size(&self) -> (usize, usize);
+    /// Hands the disks' state to the coupling (resolved only).
+    fn set_disks(&mut self, disks: &[Disk]);
+    /// Force and torque on each disk during the last step (resolved only; empty otherwise).
+    fn hydro(&self) -> (&[[f64; 2]], &[f64]);
+    /// Density and velocity of cell (x, y), lattice units.
+    fn macroscopic(&self, x: usize, y: usize) -> (f64, [f64; 2]);
+    /// Whether cell (x, y) is covered by a disk.
+    fn is_solid(&self, x: usize, y: usize) -> bool;
+    /// Health over the fluid cells.
+    fn health(&self, mach_limit: f64) -> Result<(), HealthError>;
+    /// Phase times so far.
+    fn times(&self) -> FluidTimes;
+    /// Entropic statistics since the last call.
+    fn take_entropic_stats(&self) -> Option<EntropicStats>;
+    /// The populations, for a checkpoint.
+    fn populations(&self) -> &[f64];
+    /// The coupling's state, for a checkpoint.
+    fn coupling_state(&self) -> Option<serde_json::Value>;
+    /// Restores populations, step counter and coupling.
+    fn restore(
+        &mut self,
+        populations: &[f64],
+        time: u64,
+        coupling: Option<serde_json::Value>,
+    ) -> Result<()>;
+}
+
+/// The FluidSide of a simulation with operator `C` and disks `D`.
+pub struct Channel<C, D> {
+    sim: Simulation<D2Q9, f64, C, lbm_core::NoForce, ConduitHalo<D>>,
+    stepping_seconds: f64,
+}
+
+impl<C, D> Channel<C, D>
+where
+    C: Collision<D2Q9, f64> + OperatorStats + Send + Sync + 'static,
+    D: DiskLink,
+{
+    /// A channel of `nx` x `ny` cells initialised at rest with density 1 or with the inlet
+    /// profile everywhere (`developed`).
+    pub fn new(
+        nx: usize,
+        ny: usize,
+        collision: C,
+        profile: Profile,
+        rule: InletRule,
+        outlet: OutletRule,
+        disks: D,
+        developed: bool,
+    ) -> Result<Self> {
+        let grid = Grid::new_2d(nx, ny)?;
+        let halo = ConduitHalo {
+            sides: conduit_sides(profile, rule, outlet),
+            disks,
+            boundary_seconds: 0.0,
+            coupling_seconds: 0.0,
+        };
+        let mut sim = Simulation::<D2Q9, f64, _>::new(grid, collision).with_halo(halo);
+        if developed {
+            let h = ny as f64;
+            sim.populations_mut().fill_equilibrium(|_, y, _| {
+                (1.0, [profile.velocity(y as f64 + 0.5, h, 0), 0.0, 0.0])
+            });
+        }
+        Ok(Self {
+            sim,
+            stepping_seconds: 0.0,
+        })
+    }
+}
+
+/// The inlet profile in lattice units.
+pub fn shape_of(scene: &crate::scene::Scene, dx: f64) -> Shape {
+    use crate::scene::InletProfile;
+    let n = scene.inlet.exponent;
+    match scene.inlet.profile {
+        InletProfile::PowerLaw => Shape::PowerLaw { n },
+        InletProfile::BoundaryLayer => Shape::BoundaryLayer {
+            delta: scene.inlet.boundary_layer_thickness / dx,
+            n,
+        },
+        InletProfile::Uniform => Shape::Uniform,
+        InletProfile::Parabolic => Shape::Parabolic,
+    }
+}
+
+impl<C, D> FluidSide for Channel<C, D>
+where
+    C: Collision<D2Q9, f64> + OperatorStats + Send + Sync + 'static,
+    D: DiskLink,
+{
+    fn step(&mut self) {
+        let start = Instant::now();
+        self.sim.step();
+        self.stepping_seconds += start.elapsed().as_secs_f64();
+    }
+    fn time(&self) -> u64 {
+        self.sim.time()
+    }
+    fn size(&self) -> (usize, usize) {
+        (self.sim.grid().nx(), self.sim.grid().ny())
+    }
+    fn set_disks(&mut self, disks: &[Disk]) {
+        if let Some(c) = self.sim.halo_mut().disks.coupling_mut() {
+            c.set_disks(disks);
+        }
+    }
+    fn hydro(&self) -> (&[[f64; 2]], &[f64]) {
+        match self.sim.halo().disks.coupling() {
+            Some(c) => (c.forces(), c.torques()),
+            None => (&[], &[]),
+        }
+    }
+    fn macroscopic(&self, x: usize, y: usize) -> (f64, [f64; 2]) {
+        let (rho, u) = self.sim.macroscopic(x, y, 0);
+        (rho, [u[0], u[1]])
+    }
+    fn is_solid(&self, x: usize, y: usize) -> bool {
+        self.sim
+            .halo()
+            .disks
+            .coupling()
+            .is_some_and(|c| c.is_solid(x, y))
+    }
+    fn health(&self, mach_limit: f64) -> Result<(), HealthError> {
+        match self.sim.halo().disks.coupling() {
+            Some(c) => {
+                let mut flags = CellFlags::new(*self.sim.grid());
+                c.mark_flags(&mut flags);
+                self.sim.health_fluid(mach_limit, &flags).map(|_| ())
+            }
+            None => self.sim.health(mach_limit).map(|_| ()),
+        }
+    }
+    fn times(&self) -> FluidTimes {
+        let h = self.sim.halo();
+        FluidTimes {
+            fluid: (self.stepping_seconds - h.boundary_seconds - h.coupling_seconds).max(0.0),
+            boundaries: h.boundary_seconds,
+            coupling: h.coupling_seconds,
+        }
+    }
+    fn take_entropic_stats(&self) -> Option<EntropicStats> {
+        self.sim.collision().take_entropic_stats()
+    }
+    fn populations(&self) -> &[f64] {
+        self.sim.populations().data()
+    }
+    fn coupling_state(&self) -> Option<serde_json::Value> {
+        self.sim
+            .halo()
+            .disks
+            .coupling()
+            .map(|c| serde_json::to_value(c).expect("coupling state is plain numbers"))
+    }
+    fn restore(
+        &mut self,
+        populations: &[f64],
+        time: u64,
+        coupling: Option<serde_json::Value>,
+    ) -> Result<()> {
+        let data = self.sim.populations_mut().data_mut();
+        ensure!(
+            data.len() == populations.len(),
+            "the checkpoint's grid does not match the scene ({} values, expected {})",
+            populations.len(),
+            data.len()
+        );
+        data.copy_from_slice(populations);
+        self.sim.set_time(time);
+        if let (Some(c), Some(state)) = (self.sim.halo_mut().disks.coupling_mut(), coupling) {
+            *c = serde_json::from_value(state)?;
+        }
+        Ok(())
+    }
+}
+
+/// A fluid side seen as a velocity field (walls are outside the grid, disks do not block it in
+/// the explicit model).
+pub struct Sampled<'a>(pub &'a dyn FluidSide);
+
+impl FlowField for Sampled<'_> {
+    fn nx(&self) -> usize {
+        self.0.size().0
+    }
+    fn ny(&self) -> usize {
+        self.0.size().1
+    }
+    fn cell_velocity(&self, x: usize, y: usize) -> [f64; 2] {
+        if self.0.is_solid(x, y) {
+            [0.0; 2]
+        } else {
+            self.0.macroscopic(x, y).1
+        }
+    }
+}

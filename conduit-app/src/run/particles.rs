@@ -1,0 +1,268 @@
+//! The particle side of a conduit run, composed once at start from the scene's effect switches:
+//! each switch becomes an [`On`]/[`Off`] type parameter, so a switched-off effect is not compiled
+//! into the loop at all. The run loop calls the chosen type through one trait object per step
+//! (never per cell).
+
+use lbm_particles::{
+    ContactEvent, ContactLaw, Disk, DragLaw, ExplicitForces, FlowField, Off, On, Particles,
+    Repulsion, Switch, Wall,
+};
+use serde_json::Value;
+
+use crate::scene::{Effects, SceneDrag};
+
+/// Gap (cells) at which contacts act.
+pub const CONTACT_GAP_CELLS: f64 = 1.0;
+
+/// Virtual-mass coefficient of the resolved model (see [`lbm_particles::Particles`]).
+pub const RESOLVED_VIRTUAL_MASS: f64 = 1.0;
+
+/// The hydrodynamic input of one particle step.
+pub enum Hydro<'a> {
+    /// Resolved coupling: the momentum exchanged during the fluid step.
+    Resolved {
+        /// Force on each disk.
+        forces: &'a [[f64; 2]],
+        /// Torque on each disk.
+        torques: &'a [f64],
+    },
+    /// Explicit model: the fluid velocity field to sample.
+    Explicit(&'a dyn FlowField),
+}
+
+/// A set of disks advanced by one fluid step at a time (lattice units).
+pub trait ParticleSide: Send {
+    /// The disks.
+    fn disks(&self) -> &[Disk];
+    /// One step of dt = 1 under `hydro`.
+    fn advance(&mut self, hydro: Hydro<'_>);
+    /// Contacts since the last call.
+    fn take_events(&mut self) -> Vec<ContactEvent>;
+    /// Seconds spent in contacts so far.
+    fn contact_seconds(&self) -> f64;
+    /// The full state, for a checkpoint.
+    fn save(&self) -> Value;
+    /// Restores a state saved by [`ParticleSide::save`].
+    fn restore(&mut self, state: Value) -> anyhow::Result<()>;
+}
+
+/// What both models share: the disks and the laws that move them (lattice units).
+#[derive(Clone, Debug)]
+pub struct ParticleSetup {
+    /// Disks at rest.
+    pub disks: Vec<Disk>,
+    /// Walls (the bed, the roof, and screens at the open ends).
+    pub walls: Vec<Wall>,
+    /// Gravity (lattice units).
+    pub gravity: [f64; 2],
+    /// Restitution and friction.
+    pub law: ContactLaw,
+    /// Explicit model: drag law, C_L, C_m, lattice viscosity.
+    pub drag: SceneDrag,
+    /// Lift coefficient.
+    pub lift_coefficient: f64,
+    /// Added-mass coefficient.
+    pub added_mass_coefficient: f64,
+    /// Lattice viscosity.
+    pub viscosity: f64,
+}
+
+impl ParticleSetup {
+    fn particles<R: Switch, K: Switch, G: Switch>(&self) -> Particles<R, K, G> {
+        let mut p = Particles::new(self.disks.clone(), self.walls.clone());
+        p.gravity = self.gravity;
+        p.fluid_density = 1.0;
+        p.law = self.law;
+        // Contacts act one cell before touching, so that at least one fluid cell stays between a
+        // disk and a wall or another disk (the coupling needs it, and a thinner film at tau close
+        // to 1/2 is unstable); both models use the same rule so their trajectories compare.
+        p.contact_gap = CONTACT_GAP_CELLS;
+        // Repulsion over one cell, scaled by the heaviest buoyant weight (as in the settling
+        // validation): slows approaching disks before they can overlap.
+        let weight = self
+            .disks
+            .iter()
+            .map(|d| (d.mass() - d.area()) * self.gravity[1].abs())
+            .fold(0.0, f64::max);
+        if weight > 0.0 {
+            p.repulsion = Some(Repulsion {
+                range: 1.0,
+                stiffness: 10.0 * weight,
+            });
+        }
+        p
+    }
+}
+
+struct Resolved<R: Switch, K: Switch, G: Switch> {
+    particles: Particles<R, K, G>,
+}
+
+struct Explicit<R: Switch, K: Switch, G: Switch, L: Switch, M: Switch> {
+    particles: Particles<R, K, G>,
+    model: ExplicitForces<L, M, R>,
+    forces: Vec<[f64; 2]>,
+    torques: Vec<f64>,
+}
+
+fn save_particles<R: Switch, K: Switch, G: Switch>(p: &Particles<R, K, G>) -> Value {
+    serde_json::to_value(p).expect("particle state is plain numbers")
+}
+
+impl<R: Switch, K: Switch, G: Switch> ParticleSide for Resolved<R, K, G> {
+    fn disks(&self) -> &[Disk] {
+        &self.particles.disks
+    }
+    fn advance(&mut self, hydro: Hydro<'_>) {
+        match hydro {
+            Hydro::Resolved { forces, torques } => self.particles.step(1.0, forces, torques),
+            Hydro::Explicit(_) => unreachable!("the resolved side gets momentum exchange"),
+        }
+    }
+    fn take_events(&mut self) -> Vec<ContactEvent> {
+        self.particles.take_events()
+    }
+    fn contact_seconds(&self) -> f64 {
+        self.particles.contact_seconds()
+    }
+    fn save(&self) -> Value {
+        save_particles(&self.particles)
+    }
+    fn restore(&mut self, state: Value) -> anyhow::Result<()> {
+        self.particles = serde_json::from_value(state)?;
+        Ok(())
+    }
+}
+
+impl<R: Switch, K: Switch, G: Switch, L: Switch, M: Switch> ParticleSide
+    for Explicit<R, K, G, L, M>
+{
+    fn disks(&self) -> &[Disk] {
+        &self.particles.disks
+    }
+    fn advance(&mut self, hydro: Hydro<'_>) {
+        match hydro {
+            Hydro::Explicit(field) => {
+                self.model.forces(
+                    &self.particles.disks,
+                    field,
+                    1.0,
+                    &mut self.forces,
+                    &mut self.torques,
+                );
+                self.particles.step(1.0, &self.forces, &self.torques);
+            }
+            Hydro::Resolved { .. } => unreachable!("the explicit side samples the field"),
+        }
+    }
+    fn take_events(&mut self) -> Vec<ContactEvent> {
+        self.particles.take_events()
+    }
+    fn contact_seconds(&self) -> f64 {
+        self.particles.contact_seconds()
+    }
+    fn save(&self) -> Value {
+        serde_json::json!({
+            "particles": save_particles(&self.particles),
+            "model": serde_json::to_value(&self.model).expect("plain numbers"),
+        })
+    }
+    fn restore(&mut self, mut state: Value) -> anyhow::Result<()> {
+        self.particles = serde_json::from_value(state["particles"].take())?;
+        self.model = serde_json::from_value(state["model"].take())?;
+        Ok(())
+    }
+}
+
+/// The resolved model's particle side for `effects`.
+pub fn resolved(setup: &ParticleSetup, effects: Effects) -> Box<dyn ParticleSide> {
+    fn build<R: Switch, K: Switch, G: Switch>(s: &ParticleSetup) -> Box<dyn ParticleSide> {
+        let mut particles = s.particles::<R, K, G>();
+        // Close to tau = 1/2 the fluid barely damps the period-2 added-mass oscillation of the
+        // explicit coupling (a sand disk at 2.5 cells of radius diverges within 100 steps
+        // without this); the virtual-mass stabilisation removes it and is exact at steady motion.
+        particles.virtual_mass = RESOLVED_VIRTUAL_MASS;
+        Box::new(Resolved { particles })
+    }
+    fn by_g<R: Switch, K: Switch>(s: &ParticleSetup, e: Effects) -> Box<dyn ParticleSide> {
+        if e.gravity {
+            build::<R, K, On>(s)
+        } else {
+            build::<R, K, Off>(s)
+        }
+    }
+    fn by_k<R: Switch>(s: &ParticleSetup, e: Effects) -> Box<dyn ParticleSide> {
+        if e.collisions {
+            by_g::<R, On>(s, e)
+        } else {
+            by_g::<R, Off>(s, e)
+        }
+    }
+    if effects.rotation {
+        by_k::<On>(setup, effects)
+    } else {
+        by_k::<Off>(setup, effects)
+    }
+}
+
+/// The explicit model's particle side for `effects`.
+pub fn explicit(setup: &ParticleSetup, effects: Effects) -> Box<dyn ParticleSide> {
+    fn build<R: Switch, K: Switch, G: Switch, L: Switch, M: Switch>(
+        s: &ParticleSetup,
+    ) -> Box<dyn ParticleSide> {
+        let mut model = ExplicitForces::<L, M, R>::new(1.0, s.viscosity);
+        model.drag = match s.drag {
+            SceneDrag::Cylinder => DragLaw::Cylinder,
+            SceneDrag::Sphere => DragLaw::Sphere,
+        };
+        model.lift_coefficient = s.lift_coefficient;
+        model.added_mass_coefficient = s.added_mass_coefficient;
+        let mut particles = s.particles::<R, K, G>();
+        particles.added_mass = model.left_hand_added_mass();
+        Box::new(Explicit {
+            particles,
+            model,
+            forces: Vec::new(),
+            torques: Vec::new(),
+        })
+    }
+    fn by_m<R: Switch, K: Switch, G: Switch, L: Switch>(
+        s: &ParticleSetup,
+        e: Effects,
+    ) -> Box<dyn ParticleSide> {
+        if e.added_mass {
+            build::<R, K, G, L, On>(s)
+        } else {
+            build::<R, K, G, L, Off>(s)
+        }
+    }
+    fn by_l<R: Switch, K: Switch, G: Switch>(
+        s: &ParticleSetup,
+        e: Effects,
+    ) -> Box<dyn ParticleSide> {
+        if e.lift {
+            by_m::<R, K, G, On>(s, e)
+        } else {
+            by_m::<R, K, G, Off>(s, e)
+        }
+    }
+    fn by_g<R: Switch, K: Switch>(s: &ParticleSetup, e: Effects) -> Box<dyn ParticleSide> {
+        if e.gravity {
+            by_l::<R, K, On>(s, e)
+        } else {
+            by_l::<R, K, Off>(s, e)
+        }
+    }
+    fn by_k<R: Switch>(s: &ParticleSetup, e: Effects) -> Box<dyn ParticleSide> {
+        if e.collisions {
+            by_g::<R, On>(s, e)
+        } else {
+            by_g::<R, Off>(s, e)
+        }
+    }
+    if effects.rotation {
+        by_k::<On>(setup, effects)
+    } else {
+        by_k::<Off>(setup, effects)
+    }
+}

@@ -1,0 +1,687 @@
+//! Scene files: the conduit case in physical units (TOML, strict), and the lattice derived from it.
+//!
+//! The default scene is `default.toml` (the seed paper's case), embedded so that
+//! `conduit scene --print-default` prints it with its comments. Every key is optional and takes the
+//! default value; an unknown key or an out-of-range value is an error naming the key and the
+//! allowed range.
+
+use anyhow::{Context, Result, bail, ensure};
+use serde::{Deserialize, Serialize};
+
+use lbm_core::units::{MACH_LIMIT, Units};
+
+/// The default scene, with comments.
+pub const DEFAULT_SCENE: &str = include_str!("default.toml");
+
+/// Smallest disk radius the resolved coupling accepts, in cells.
+pub const MIN_CELLS_PER_RADIUS: f64 = 2.0;
+/// Fewest cells across the conduit.
+pub const MIN_CELLS_ACROSS: usize = 8;
+/// Most disks in a scene (the paper's "up to ten" is a default, not a limit: this guards memory).
+pub const MAX_DISKS: usize = 10_000;
+
+/// A whole scene.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// Geometry.
+    pub conduit: Conduit,
+    /// Fluid properties.
+    pub fluid: Fluid,
+    /// Inlet profile.
+    pub inlet: Inlet,
+    /// Outlet rule.
+    pub outlet: Outlet,
+    /// Lattice resolution and operator.
+    pub lattice: LatticeSpec,
+    /// Run length and outputs.
+    pub run: RunSpec,
+    /// Particles and force models.
+    pub particles: ParticleSpec,
+    /// Which effects are simulated.
+    pub effects: Effects,
+}
+
+/// The conduit: a closed horizontal channel, inlet at x = 0, outlet at x = length.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Conduit {
+    /// Length L along x (m).
+    pub length: f64,
+    /// Height across y (m).
+    pub height: f64,
+}
+
+/// The fluid.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Fluid {
+    /// Density (kg/m^3).
+    pub density: f64,
+    /// Kinematic viscosity (m^2/s).
+    pub viscosity: f64,
+    /// Gravitational acceleration (m/s^2), along -y.
+    pub gravity: f64,
+}
+
+/// Shape of the inlet velocity profile.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum InletProfile {
+    /// (1 - |2 y / H - 1|)^(1/n), peak on the centreline.
+    PowerLaw,
+    /// (y / delta)^(1/n) up to delta, then uniform.
+    BoundaryLayer,
+    /// Uniform.
+    Uniform,
+    /// Poiseuille parabola.
+    Parabolic,
+}
+
+/// How the inlet velocity is imposed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum InletRule {
+    /// Bounce-back with the inlet velocity (Ladd's moving-wall rule): robust near tau = 1/2.
+    BounceBack,
+    /// Zou & He (1997): exact velocity, unstable close to tau = 1/2.
+    ZouHe,
+}
+
+/// The inlet.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Inlet {
+    /// How the velocity is imposed.
+    pub boundary: InletRule,
+    /// Profile shape.
+    pub profile: InletProfile,
+    /// Power-law exponent denominator n.
+    pub exponent: f64,
+    /// Peak velocity (m/s).
+    pub max_velocity: f64,
+    /// Boundary-layer thickness (m), for the boundary-layer profile.
+    pub boundary_layer_thickness: f64,
+    /// Smooth start duration (s).
+    pub ramp_time: f64,
+}
+
+/// How the outlet lets the flow out.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum OutletRule {
+    /// Zero normal gradient of the incoming populations (the paper's do-nothing outlet). No side
+    /// then fixes the pressure level: the mean density sloshes (1030-1085 kg/m^3 in the default
+    /// scene's first second) and in a slow viscous channel it drifts.
+    ZeroGradient,
+    /// Anti-bounce-back constant pressure (rho = 1), the do-nothing condition nu du/dn - p n = 0
+    /// of Heywood, Rannacher & Turek (1996) with the pressure level fixed; at the default
+    /// scene's tau = 0.5005 it diverges at the outlet after 0.7 s.
+    Pressure,
+}
+
+/// The outlet.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Outlet {
+    /// How the flow leaves.
+    pub boundary: OutletRule,
+}
+
+/// Collision operator of a scene.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SceneOperator {
+    /// BGK.
+    Bgk,
+    /// TRT.
+    Trt,
+    /// Entropic.
+    Entropic,
+}
+
+impl SceneOperator {
+    /// Lower-case name.
+    pub fn name(self) -> &'static str {
+        match self {
+            SceneOperator::Bgk => "bgk",
+            SceneOperator::Trt => "trt",
+            SceneOperator::Entropic => "entropic",
+        }
+    }
+}
+
+/// Lattice parameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LatticeSpec {
+    /// Cells across the height.
+    pub cells_across: usize,
+    /// Peak inlet velocity in lattice units.
+    pub lattice_velocity: f64,
+    /// Collision operator.
+    pub operator: SceneOperator,
+    /// Entropic selectivity threshold.
+    pub entropic_threshold: f64,
+    /// TRT magic parameter.
+    pub trt_magic: f64,
+}
+
+/// Run length and output intervals.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunSpec {
+    /// Simulated time (s).
+    pub duration: f64,
+    /// Time between trajectory samples (s).
+    pub trajectory_interval: f64,
+    /// Time between VTK fields (s); 0: none.
+    pub field_interval: f64,
+    /// Time between health checks (s).
+    pub health_interval: f64,
+}
+
+/// How the hydrodynamic force on the disks is found.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, PartialOrd, Ord)]
+#[serde(rename_all = "kebab-case")]
+pub enum ForceModel {
+    /// Momentum exchange with the LBM fluid; the disks block the flow.
+    Resolved,
+    /// Explicit drag, lift and added mass from the sampled fluid velocity (Wiberg & Smith 1985).
+    Explicit,
+}
+
+impl ForceModel {
+    /// Lower-case name, as in the outputs.
+    pub fn name(self) -> &'static str {
+        match self {
+            ForceModel::Resolved => "resolved",
+            ForceModel::Explicit => "explicit",
+        }
+    }
+}
+
+/// Momentum-exchange form of the resolved model.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SceneExchange {
+    /// Wen et al. (2014).
+    GalileanInvariant,
+    /// Ladd (1994).
+    Ladd,
+}
+
+/// Drag law of the explicit model.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SceneDrag {
+    /// Circular cylinder: Lamb below Re 1, White above.
+    Cylinder,
+    /// Sphere: Schiller-Naumann.
+    Sphere,
+}
+
+/// One disk released at rest.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DiskSpec {
+    /// Centre x (m).
+    pub x: f64,
+    /// Centre y (m).
+    pub y: f64,
+    /// Radius (m).
+    pub radius: f64,
+}
+
+/// The particles and the force models.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParticleSpec {
+    /// Particle density (kg/m^3).
+    pub density: f64,
+    /// Force models to run, each from the same initial state.
+    pub force_models: Vec<ForceModel>,
+    /// Normal restitution.
+    pub restitution: f64,
+    /// Coulomb friction.
+    pub friction: f64,
+    /// Momentum exchange form (resolved).
+    pub exchange: SceneExchange,
+    /// Drag law (explicit).
+    pub drag_law: SceneDrag,
+    /// Lift coefficient (explicit).
+    pub lift_coefficient: f64,
+    /// Added-mass coefficient (explicit).
+    pub added_mass_coefficient: f64,
+    /// The disks.
+    #[serde(default)]
+    pub disk: Vec<DiskSpec>,
+}
+
+/// Effect switches.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Effects {
+    /// Rotation of the disks.
+    pub rotation: bool,
+    /// Contacts (impulses, repulsion).
+    pub collisions: bool,
+    /// Lift (explicit model).
+    pub lift: bool,
+    /// Added mass (explicit model).
+    pub added_mass: bool,
+    /// Gravity with buoyancy.
+    pub gravity: bool,
+}
+
+/// Lattice parameters derived from a scene.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Derived {
+    /// Lattice spacing (m).
+    pub dx: f64,
+    /// Time step (s).
+    pub dt: f64,
+    /// Cells along x.
+    pub nx: usize,
+    /// Cells along y.
+    pub ny: usize,
+    /// Relaxation time.
+    pub tau: f64,
+    /// Lattice viscosity.
+    pub lattice_viscosity: f64,
+    /// Lattice Mach number of the peak inlet velocity.
+    pub mach: f64,
+    /// Reynolds number u_max H / nu.
+    pub reynolds: f64,
+    /// Steps to run.
+    pub steps: u64,
+    /// Steps between trajectory samples.
+    pub trajectory_every: u64,
+    /// Steps between field files (0: none).
+    pub field_every: u64,
+    /// Steps between health checks.
+    pub health_every: u64,
+    /// Steps of the inlet ramp.
+    pub ramp_steps: u64,
+    /// Cells per radius of each disk.
+    pub cells_per_radius: Vec<f64>,
+    /// Gravity in lattice units.
+    pub lattice_gravity: f64,
+    /// Warnings (parameters near their limits).
+    pub warnings: Vec<String>,
+}
+
+impl Default for Scene {
+    fn default() -> Self {
+        toml::from_str(DEFAULT_SCENE).expect("the embedded default scene parses")
+    }
+}
+
+/// Merges `user` into `base`: tables recursively, every other value replaces.
+fn merge(base: &mut toml::Value, user: toml::Value) {
+    match (base, user) {
+        (toml::Value::Table(b), toml::Value::Table(u)) => {
+            for (k, v) in u {
+                match b.get_mut(&k) {
+                    Some(slot) => merge(slot, v),
+                    None => {
+                        b.insert(k, v);
+                    }
+                }
+            }
+        }
+        (slot, v) => *slot = v,
+    }
+}
+
+impl Scene {
+    /// Parses a scene: keys it leaves out take the default scene's values; unknown keys are errors.
+    pub fn from_toml(text: &str) -> Result<Self> {
+        let user: toml::Value = toml::from_str(text).context("the scene is not valid TOML")?;
+        let mut full: toml::Value =
+            toml::from_str(DEFAULT_SCENE).expect("the embedded default scene parses");
+        // A user's disk list replaces the default one; other tables merge key by key.
+        if let Some(particles) = user.get("particles").and_then(|p| p.as_table())
+            && particles.contains_key("disk")
+            && let Some(t) = full.get_mut("particles").and_then(|p| p.as_table_mut())
+        {
+            t.remove("disk");
+        }
+        merge(&mut full, user);
+        let scene: Scene = full.try_into().context("invalid scene")?;
+        Ok(scene)
+    }
+
+    /// Reads and parses a scene file.
+    pub fn from_file(path: &std::path::Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("cannot read the scene file {}", path.display()))?;
+        Self::from_toml(&text).with_context(|| format!("in scene file {}", path.display()))
+    }
+
+    /// Checks every value and derives the lattice. Errors name the key and the allowed range.
+    pub fn derive(&self) -> Result<Derived> {
+        let positive = |key: &str, v: f64, unit: &str| -> Result<()> {
+            ensure!(
+                v.is_finite() && v > 0.0,
+                "{key} = {v} is out of range: a finite value > 0 {unit}"
+            );
+            Ok(())
+        };
+        let c = &self.conduit;
+        positive("conduit.length", c.length, "m")?;
+        positive("conduit.height", c.height, "m")?;
+        let f = &self.fluid;
+        positive("fluid.density", f.density, "kg/m^3")?;
+        positive("fluid.viscosity", f.viscosity, "m^2/s")?;
+        ensure!(
+            f.gravity.is_finite() && f.gravity >= 0.0,
+            "fluid.gravity = {} is out of range: a finite value >= 0 m/s^2",
+            f.gravity
+        );
+        let i = &self.inlet;
+        positive("inlet.max_velocity", i.max_velocity, "m/s")?;
+        positive("inlet.exponent", i.exponent, "")?;
+        ensure!(
+            i.ramp_time.is_finite() && i.ramp_time >= 0.0,
+            "inlet.ramp_time = {} is out of range: a finite value >= 0 s",
+            i.ramp_time
+        );
+        if i.profile == InletProfile::BoundaryLayer {
+            ensure!(
+                i.boundary_layer_thickness > 0.0 && i.boundary_layer_thickness <= c.height,
+                "inlet.boundary_layer_thickness = {} is out of range: (0, conduit.height = {}] m",
+                i.boundary_layer_thickness,
+                c.height
+            );
+        }
+        let l = &self.lattice;
+        ensure!(
+            l.cells_across >= MIN_CELLS_ACROSS && l.cells_across <= 100_000,
+            "lattice.cells_across = {} is out of range: {MIN_CELLS_ACROSS} ..= 100000",
+            l.cells_across
+        );
+        let mach_velocity = MACH_LIMIT / 3f64.sqrt();
+        ensure!(
+            l.lattice_velocity > 0.0 && l.lattice_velocity < mach_velocity,
+            "lattice.lattice_velocity = {} is out of range: (0, {mach_velocity:.4}) (Mach < {MACH_LIMIT})",
+            l.lattice_velocity
+        );
+        ensure!(
+            l.entropic_threshold.is_finite() && l.entropic_threshold >= 0.0,
+            "lattice.entropic_threshold = {} is out of range: a finite value >= 0",
+            l.entropic_threshold
+        );
+        ensure!(
+            l.trt_magic.is_finite() && l.trt_magic > 0.0,
+            "lattice.trt_magic = {} is out of range: a finite value > 0",
+            l.trt_magic
+        );
+        let units = Units::new(
+            c.height,
+            l.cells_across as f64,
+            i.max_velocity,
+            f.viscosity,
+            f.density,
+            l.lattice_velocity,
+        )
+        .map_err(|e| {
+            anyhow::anyhow!(
+                "lattice.cells_across = {} with lattice.lattice_velocity = {}: {e}; raise lattice.lattice_velocity or lower lattice.cells_across",
+                l.cells_across,
+                l.lattice_velocity
+            )
+        })?;
+        let (dx, dt) = (units.dx, units.dt);
+        let nx = (c.length / dx).round() as usize;
+        ensure!(
+            nx >= MIN_CELLS_ACROSS,
+            "conduit.length = {} m is {nx} cells long: at least {MIN_CELLS_ACROSS} cells",
+            c.length
+        );
+        ensure!(
+            (nx as u128) * (l.cells_across as u128) <= 400_000_000,
+            "the grid {nx} x {} is too large (at most 4e8 cells)",
+            l.cells_across
+        );
+        let r = &self.run;
+        positive("run.duration", r.duration, "s")?;
+        positive("run.trajectory_interval", r.trajectory_interval, "s")?;
+        positive("run.health_interval", r.health_interval, "s")?;
+        ensure!(
+            r.field_interval.is_finite() && r.field_interval >= 0.0,
+            "run.field_interval = {} is out of range: a finite value >= 0 s (0: no fields)",
+            r.field_interval
+        );
+        let steps = units.steps_for(r.duration).max(1);
+        let every = |t: f64| units.steps_for(t).max(1);
+        self.check_particles(c, f, dx)?;
+        let cells_per_radius = self.particles.disk.iter().map(|d| d.radius / dx).collect();
+        let mut warnings = units.warnings.clone();
+        if l.operator == SceneOperator::Bgk && units.tau < lbm_core::units::TAU_WARN {
+            warnings.push(format!(
+                "BGK at tau = {:.5}: expect the health monitor to stop the run; use lattice.operator = \"entropic\" or raise lattice.cells_across",
+                units.tau
+            ));
+        }
+        Ok(Derived {
+            dx,
+            dt,
+            nx,
+            ny: l.cells_across,
+            tau: units.tau,
+            lattice_viscosity: units.viscosity_to_lattice(f.viscosity),
+            mach: units.mach,
+            reynolds: i.max_velocity * c.height / f.viscosity,
+            steps,
+            trajectory_every: every(r.trajectory_interval),
+            field_every: if r.field_interval > 0.0 {
+                every(r.field_interval)
+            } else {
+                0
+            },
+            health_every: every(r.health_interval),
+            ramp_steps: units.steps_for(i.ramp_time),
+            cells_per_radius,
+            lattice_gravity: if self.effects.gravity {
+                units.acceleration_to_lattice(f.gravity)
+            } else {
+                0.0
+            },
+            warnings,
+        })
+    }
+
+    fn check_particles(&self, c: &Conduit, f: &Fluid, dx: f64) -> Result<()> {
+        let p = &self.particles;
+        if p.disk.is_empty() {
+            return Ok(());
+        }
+        ensure!(
+            p.disk.len() <= MAX_DISKS,
+            "particles.disk has {} entries: at most {MAX_DISKS}",
+            p.disk.len()
+        );
+        ensure!(
+            !p.force_models.is_empty(),
+            "particles.force_models is empty: list \"resolved\" and/or \"explicit\" (or remove the disks)"
+        );
+        let mut models = p.force_models.clone();
+        models.sort();
+        models.dedup();
+        ensure!(
+            models.len() == p.force_models.len(),
+            "particles.force_models lists a model twice"
+        );
+        ensure!(
+            p.density.is_finite() && p.density > 0.0,
+            "particles.density = {} is out of range: a finite value > 0 kg/m^3",
+            p.density
+        );
+        ensure!(
+            (0.0..=1.0).contains(&p.restitution),
+            "particles.restitution = {} is out of range: [0, 1]",
+            p.restitution
+        );
+        ensure!(
+            p.friction.is_finite() && p.friction >= 0.0,
+            "particles.friction = {} is out of range: a finite value >= 0",
+            p.friction
+        );
+        ensure!(
+            p.lift_coefficient.is_finite() && p.lift_coefficient >= 0.0,
+            "particles.lift_coefficient = {} is out of range: a finite value >= 0",
+            p.lift_coefficient
+        );
+        ensure!(
+            p.added_mass_coefficient.is_finite() && p.added_mass_coefficient >= 0.0,
+            "particles.added_mass_coefficient = {} is out of range: a finite value >= 0",
+            p.added_mass_coefficient
+        );
+        if p.force_models.contains(&ForceModel::Resolved) && p.density <= f.density {
+            // Light disks need the virtual-mass stabilisation, which the conduit does not set up.
+            bail!(
+                "particles.density = {} kg/m^3 is out of range for the resolved model: > fluid.density = {} kg/m^3",
+                p.density,
+                f.density
+            );
+        }
+        // One cell between a disk and a wall or the open ends: the coupling needs it.
+        let margin = dx;
+        for (k, d) in p.disk.iter().enumerate() {
+            let key = format!("particles.disk[{k}]");
+            ensure!(
+                d.radius.is_finite() && d.radius > 0.0,
+                "{key}.radius = {} is out of range: a finite value > 0 m",
+                d.radius
+            );
+            let cells = d.radius / dx;
+            ensure!(
+                cells >= MIN_CELLS_PER_RADIUS,
+                "{key}.radius = {} m is {cells:.2} cells: at least {MIN_CELLS_PER_RADIUS} cells per radius; raise lattice.cells_across to >= {} or the radius to >= {:.3e} m",
+                d.radius,
+                (MIN_CELLS_PER_RADIUS * c.height / d.radius).ceil(),
+                MIN_CELLS_PER_RADIUS * dx
+            );
+            let (lo_y, hi_y) = (d.radius + margin, c.height - d.radius - margin);
+            ensure!(
+                d.y.is_finite() && d.y >= lo_y && d.y <= hi_y,
+                "{key}.y = {} m puts the disk into a wall: allowed [{lo_y:.4e}, {hi_y:.4e}] m (radius plus one cell from each wall)",
+                d.y
+            );
+            let (lo_x, hi_x) = (d.radius + 2.0 * margin, c.length - d.radius - 2.0 * margin);
+            ensure!(
+                d.x.is_finite() && d.x >= lo_x && d.x <= hi_x,
+                "{key}.x = {} m is out of range: [{lo_x:.4e}, {hi_x:.4e}] m (inside the conduit, two cells from the open ends)",
+                d.x
+            );
+        }
+        for (a, da) in p.disk.iter().enumerate() {
+            for (b, db) in p.disk.iter().enumerate().skip(a + 1) {
+                let dist = ((da.x - db.x).powi(2) + (da.y - db.y).powi(2)).sqrt();
+                ensure!(
+                    dist >= da.radius + db.radius + margin,
+                    "particles.disk[{a}] and particles.disk[{b}] overlap or touch: centres {dist:.4e} m apart, allowed >= radius sum plus one cell = {:.4e} m",
+                    da.radius + db.radius + margin
+                );
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_scene_derives_the_papers_lattice() {
+        let s = Scene::default();
+        let d = s.derive().unwrap();
+        assert_eq!((d.nx, d.ny), (1000, 50));
+        assert!((d.dx - 1e-3).abs() < 1e-15);
+        assert!(d.tau > 0.5 && d.tau < 0.501, "tau {}", d.tau);
+        assert!((d.reynolds - 15_000.0).abs() < 1e-9);
+        assert_eq!(s.particles.disk.len(), 6);
+        for (k, c) in d.cells_per_radius.iter().enumerate() {
+            assert!(*c >= 2.0, "disk {k}: {c} cells");
+        }
+    }
+
+    #[test]
+    fn a_partial_scene_takes_defaults_and_unknown_keys_are_errors() {
+        let s = Scene::from_toml("[lattice]\ncells_across = 60\n").unwrap();
+        assert_eq!(s.lattice.cells_across, 60);
+        assert_eq!(s.conduit, Scene::default().conduit);
+        let e = Scene::from_toml("[lattice]\ncell_across = 60\n").unwrap_err();
+        assert!(format!("{e:#}").contains("cell_across"), "{e:#}");
+        let e = Scene::from_toml("[lattice]\noperator = \"mrt\"\n").unwrap_err();
+        assert!(format!("{e:#}").contains("mrt"), "{e:#}");
+    }
+
+    #[test]
+    fn a_user_disk_list_replaces_the_default_one() {
+        let s =
+            Scene::from_toml("[[particles.disk]]\nx = 0.5\ny = 0.025\nradius = 0.004\n").unwrap();
+        assert_eq!(s.particles.disk.len(), 1);
+        let none = Scene::from_toml("[particles]\ndisk = []\n").unwrap();
+        assert!(none.particles.disk.is_empty());
+        none.derive().unwrap();
+    }
+
+    fn error_of(text: &str) -> String {
+        match Scene::from_toml(text).and_then(|s| s.derive()) {
+            Ok(_) => panic!("accepted: {text}"),
+            Err(e) => format!("{e:#}"),
+        }
+    }
+
+    #[test]
+    fn bad_values_name_their_key_and_range() {
+        let cases = [
+            ("[conduit]\nlength = -1.0\n", "conduit.length"),
+            ("[conduit]\nheight = 0.0\n", "conduit.height"),
+            ("[fluid]\nviscosity = 0.0\n", "fluid.viscosity"),
+            (
+                "[lattice]\nlattice_velocity = 0.2\n",
+                "lattice.lattice_velocity",
+            ),
+            ("[lattice]\ncells_across = 4\n", "lattice.cells_across"),
+            ("[run]\nduration = 0.0\n", "run.duration"),
+            ("[particles]\nrestitution = 1.5\n", "particles.restitution"),
+            (
+                "[[particles.disk]]\nx = 0.5\ny = 0.002\nradius = 0.003\n",
+                "particles.disk[0].y",
+            ),
+            (
+                "[[particles.disk]]\nx = 0.5\ny = 0.025\nradius = 0.001\n",
+                "particles.disk[0].radius",
+            ),
+            (
+                "[[particles.disk]]\nx = 0.001\ny = 0.025\nradius = 0.003\n",
+                "particles.disk[0].x",
+            ),
+            (
+                "[[particles.disk]]\nx = 0.5\ny = 0.025\nradius = 0.004\n[[particles.disk]]\nx = 0.505\ny = 0.025\nradius = 0.004\n",
+                "overlap",
+            ),
+            ("[particles]\nforce_models = []\n", "particles.force_models"),
+            // tau <= 1/2 cannot be reached with a positive viscosity; a vanishing one is refused.
+            ("[fluid]\nviscosity = -1e-6\n", "fluid.viscosity"),
+        ];
+        for (text, key) in cases {
+            let e = error_of(text);
+            assert!(e.contains(key), "{text:?}: {e}");
+            assert!(
+                e.contains("range") || e.contains("overlap") || e.contains("empty"),
+                "{e}"
+            );
+        }
+    }
+
+    #[test]
+    fn mach_too_high_is_refused_with_the_limit() {
+        let e = error_of("[lattice]\nlattice_velocity = 0.18\n");
+        assert!(e.contains("Mach"), "{e}");
+    }
+}
