@@ -659,6 +659,9 @@ pub fn execute(cli: &Cli) -> Result<Report> {
     }
 }
 
+/// Case name of the `scene` command's report (its table is not printed: stdout is the scene).
+pub const SCENE_CASE: &str = "conduit-scene";
+
 fn scene_command(a: &SceneArgs, json: bool) -> Result<Report> {
     if a.print_default {
         print!("{}", crate::scene::DEFAULT_SCENE);
@@ -681,7 +684,7 @@ fn scene_command(a: &SceneArgs, json: bool) -> Result<Report> {
         }
     }
     let mut report = summary::report(&run, rayon::current_num_threads());
-    report.case = "conduit-scene".into();
+    report.case = SCENE_CASE.into();
     report.passed = true;
     Ok(report)
 }

@@ -6,7 +6,7 @@
 use std::process::ExitCode;
 
 use clap::Parser;
-use conduit_app::cli::{Cli, execute};
+use conduit_app::cli::{Cli, SCENE_CASE, execute};
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
@@ -30,7 +30,8 @@ fn main() -> ExitCode {
                         return ExitCode::from(1);
                     }
                 }
-            } else {
+            } else if report.case != SCENE_CASE {
+                // `scene` prints the scene itself, which a user pipes into a file.
                 print!("{}", report.table());
             }
             if report.passed {

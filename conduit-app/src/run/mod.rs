@@ -420,8 +420,16 @@ impl Run {
             if step.is_multiple_of(self.derived.health_every) || step == total {
                 for (m, model) in self.models.iter().enumerate() {
                     if let Err(e) = model.fluid.health(HEALTH_MACH_LIMIT) {
+                        let advice = match self.scene.lattice.operator {
+                            SceneOperator::Entropic => format!(
+                                "; this scene already uses the entropic operator: raise lattice.cells_across (now {}) so that tau - 1/2 = {:.1e} grows with the resolution",
+                                self.derived.ny,
+                                self.derived.tau - 0.5
+                            ),
+                            _ => "; set lattice.operator = \"entropic\"".to_string(),
+                        };
                         self.outcome.failure = Some(format!(
-                            "model {}: {e} (time {:.4} s)",
+                            "model {}: {e} (time {:.4} s){advice}",
                             self.outcome.models[m],
                             step as f64 * self.derived.dt
                         ));

@@ -1,0 +1,286 @@
+//! `conduit scene`, `conduit run` and `conduit resume` end to end, through the binary: scene
+//! files, errors, outputs, phase times of absent effects, the health monitor, and bit-for-bit
+//! restarts.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use conduit_app::scene::Scene;
+
+fn conduit(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_conduit"))
+        .args(args)
+        .output()
+        .expect("the conduit binary runs")
+}
+
+fn scene_path(name: &str) -> String {
+    format!("{}/tests/scenes/{name}", env!("CARGO_MANIFEST_DIR"))
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("conduit-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn json_of(out: &Output) -> serde_json::Value {
+    let text = String::from_utf8_lossy(&out.stdout);
+    let last = text.lines().last().unwrap_or_default();
+    serde_json::from_str(last).unwrap_or_else(|e| panic!("{e}: {text}"))
+}
+
+/// Writes `extra` after the small viscous scene into `dir/scene.toml`.
+fn small_scene(dir: &Path, extra: &str) -> String {
+    let text = std::fs::read_to_string(scene_path("small_viscous.toml")).unwrap();
+    let path = dir.join("scene.toml");
+    std::fs::write(&path, format!("{text}\n{extra}\n")).unwrap();
+    path.to_string_lossy().into_owned()
+}
+
+#[test]
+fn printed_default_scene_parses_back_to_the_default() {
+    let out = conduit(&["scene", "--print-default"]);
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        text.contains("# conduit scene"),
+        "the commented scene is printed"
+    );
+    let scene = Scene::from_toml(&text).unwrap();
+    assert_eq!(scene, Scene::default());
+}
+
+#[test]
+fn dry_run_prints_the_derived_lattice_and_writes_nothing() {
+    let dir = tmp("dry");
+    let out = conduit(&["run", "--dry-run", "--out", dir.join("o").to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    for key in [
+        "tau 0.5005",
+        "Mach",
+        "Re 15000",
+        "cells per radius",
+        "1000 x 50",
+    ] {
+        assert!(text.contains(key), "{key} missing from: {text}");
+    }
+    assert!(!dir.join("o").exists());
+}
+
+#[test]
+fn bad_scenes_are_refused_naming_the_key() {
+    let dir = tmp("bad");
+    let cases = [
+        ("[lattice]\ncells_acros = 40\n", "cells_acros"),
+        ("[lattice]\noperator = \"mrt\"\n", "mrt"),
+        ("[conduit]\nheight = -0.1\n", "conduit.height"),
+        (
+            "[lattice]\nlattice_velocity = 0.5\n",
+            "lattice.lattice_velocity",
+        ),
+        (
+            "[[particles.disk]]\nx = 0.5\ny = 0.025\nradius = 0.03\n",
+            "particles.disk[0]",
+        ),
+        (
+            "[[particles.disk]]\nx = 0.5\ny = 0.025\nradius = 0.004\n[[particles.disk]]\nx = 0.506\ny = 0.025\nradius = 0.004\n",
+            "overlap",
+        ),
+        (
+            "[[particles.disk]]\nx = 0.5\ny = 0.025\nradius = 0.0015\n",
+            "cells per radius",
+        ),
+    ];
+    for (k, (text, key)) in cases.iter().enumerate() {
+        let path = dir.join(format!("bad{k}.toml"));
+        std::fs::write(&path, text).unwrap();
+        let out = conduit(&["run", "--dry-run", path.to_str().unwrap()]);
+        assert_eq!(out.status.code(), Some(2), "{text}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(key), "{text}: {err}");
+        assert!(!err.contains("panicked"), "{err}");
+    }
+}
+
+#[test]
+fn a_run_writes_every_output_and_the_models_agree() {
+    let dir = tmp("full");
+    let out_dir = dir.join("out");
+    let out = conduit(&[
+        "--json",
+        "run",
+        &scene_path("small_viscous.toml"),
+        "--out",
+        out_dir.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report = json_of(&out);
+    let s = &report["details"];
+    assert_eq!(s["stable"], true);
+    assert_eq!(s["inside_conduit"], true);
+    assert_eq!(s["models"], serde_json::json!(["resolved", "explicit"]));
+    let header = std::fs::read_to_string(out_dir.join("trajectories.csv")).unwrap();
+    assert!(header.starts_with("model,particle,step,time_s,x_m,y_m,vx_m_s,vy_m_s,omega_rad_s\n"));
+    // 31 samples of 2 disks for each of the 2 models, plus the header.
+    assert_eq!(header.lines().count(), 1 + 31 * 2 * 2);
+    assert!(out_dir.join("collisions.csv").exists());
+    assert!(out_dir.join("fields/resolved_00000300.vti").exists());
+    assert!(out_dir.join("fields/explicit_00000300.vti").exists());
+    let png = std::fs::read(out_dir.join("trajectories.png")).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("summary.json")).unwrap())
+            .unwrap();
+    for phase in ["fluid", "boundaries", "particles", "collisions", "output"] {
+        assert!(summary["phase_seconds"][phase].as_f64().unwrap() >= 0.0);
+    }
+    assert!(summary["mlups"].as_f64().unwrap() > 0.0);
+    assert!(summary["alpha"]["resolved"]["solved"].as_u64().is_some());
+    // The two force models carry the disks alike: each disk drifts ~1 cm downstream, and the
+    // two trajectories stay within 3 cells (3 mm) of each other.
+    for p in summary["trajectory_difference"]["per_particle"]
+        .as_array()
+        .unwrap()
+    {
+        let max = p["max_distance_m"].as_f64().unwrap();
+        assert!(max < 3e-3 * 1.5, "{p}");
+        assert!(max > 0.0, "the models are distinct computations");
+    }
+}
+
+#[test]
+fn absent_effects_cost_nothing() {
+    let dir = tmp("effects");
+    let fluid = small_scene(&dir, "");
+    // A scene without disks: no particle side at all.
+    let text = std::fs::read_to_string(&fluid).unwrap();
+    let no_disks: String =
+        text.split("[[particles.disk]]").next().unwrap().to_string() + "\n[particles]\ndisk = []\n";
+    let path = dir.join("fluid.toml");
+    std::fs::write(&path, no_disks).unwrap();
+    let out = conduit(&["--json", "run", path.to_str().unwrap(), "--quiet"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let s = json_of(&out)["details"].clone();
+    assert_eq!(s["phase_seconds"]["particles"], 0.0);
+    assert_eq!(s["phase_seconds"]["collisions"], 0.0);
+    assert_eq!(s["effects"]["particles"], false);
+    assert_eq!(s["models"], serde_json::json!(["fluid"]));
+
+    // Collisions switched off: their phase is exactly zero while the disks still move.
+    let path = small_scene(&dir, "[effects]\ncollisions = false\n");
+    let out = conduit(&["--json", "run", &path, "--quiet"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let s = json_of(&out)["details"].clone();
+    assert_eq!(s["phase_seconds"]["collisions"], 0.0);
+    assert!(s["phase_seconds"]["particles"].as_f64().unwrap() > 0.0);
+    assert_eq!(s["effects"]["collisions"], false);
+}
+
+#[test]
+fn resume_after_a_checkpoint_is_bit_for_bit() {
+    let dir = tmp("resume");
+    let whole = dir.join("whole");
+    let out = conduit(&[
+        "run",
+        &scene_path("small_viscous.toml"),
+        "--out",
+        whole.to_str().unwrap(),
+        "--checkpoint-every",
+        "100",
+        "--quiet",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let checkpoint = whole.join("checkpoint_0000000100.ckpt");
+    assert!(checkpoint.exists());
+    let resumed = dir.join("resumed");
+    let out = conduit(&[
+        "resume",
+        checkpoint.to_str().unwrap(),
+        "--out",
+        resumed.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for file in [
+        "trajectories.csv",
+        "collisions.csv",
+        "fields/resolved_00000300.vti",
+        "fields/explicit_00000300.vti",
+    ] {
+        let a = std::fs::read(whole.join(file)).unwrap();
+        let b = std::fs::read(resumed.join(file)).unwrap();
+        assert!(a == b, "{file} differs after resume");
+    }
+    // A corrupt checkpoint is an error, not a panic.
+    let bad = dir.join("bad.ckpt");
+    std::fs::write(&bad, b"not a checkpoint").unwrap();
+    let out = conduit(&["resume", bad.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+}
+
+#[test]
+fn default_scene_with_bgk_is_stopped_by_the_health_monitor() {
+    let dir = tmp("bgk");
+    let path = dir.join("bgk.toml");
+    std::fs::write(
+        &path,
+        "[lattice]\noperator = \"bgk\"\n[run]\nfield_interval = 0\n",
+    )
+    .unwrap();
+    let out_dir = dir.join("out");
+    let out = conduit(&[
+        "--json",
+        "run",
+        path.to_str().unwrap(),
+        "--out",
+        out_dir.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("BGK at tau"), "warned up front: {err}");
+    let s = json_of(&out)["details"].clone();
+    assert_eq!(s["stable"], false);
+    let failure = s["failure"].as_str().unwrap();
+    for part in ["step", "cell", "entropic", "finer grid"] {
+        assert!(failure.contains(part), "{failure}");
+    }
+    // What was written so far stays valid.
+    let summary = std::fs::read_to_string(out_dir.join("summary.json")).unwrap();
+    assert!(summary.contains("\"stable\": false"));
+    assert!(
+        std::fs::read_to_string(out_dir.join("trajectories.csv"))
+            .unwrap()
+            .lines()
+            .count()
+            > 1
+    );
+}
