@@ -558,7 +558,7 @@ impl Scene {
             let cells = d.radius / dx;
             ensure!(
                 cells >= MIN_CELLS_PER_RADIUS,
-                "{key}.radius = {} m is {cells:.2} cells: at least {MIN_CELLS_PER_RADIUS} cells per radius; raise lattice.cells_across to >= {} or the radius to >= {:.3e} m",
+                "{key}.radius = {} m is {cells:.2} cells, out of range: at least {MIN_CELLS_PER_RADIUS} cells per radius; raise lattice.cells_across to >= {} or the radius to >= {:.3e} m",
                 d.radius,
                 (MIN_CELLS_PER_RADIUS * c.height / d.radius).ceil(),
                 MIN_CELLS_PER_RADIUS * dx
@@ -566,7 +566,7 @@ impl Scene {
             let (lo_y, hi_y) = (d.radius + margin, c.height - d.radius - margin);
             ensure!(
                 d.y.is_finite() && d.y >= lo_y && d.y <= hi_y,
-                "{key}.y = {} m puts the disk into a wall: allowed [{lo_y:.4e}, {hi_y:.4e}] m (radius plus one cell from each wall)",
+                "{key}.y = {} m is out of range: [{lo_y:.4e}, {hi_y:.4e}] m (the disk must stay one cell clear of the bed and the roof)",
                 d.y
             );
             let (lo_x, hi_x) = (d.radius + 2.0 * margin, c.length - d.radius - 2.0 * margin);
