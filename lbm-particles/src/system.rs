@@ -18,7 +18,8 @@ use core::marker::PhantomData;
 
 use crate::broad_phase::near_pairs;
 use crate::contact::{
-    ContactLaw, Regime, Repulsion, Wall, collide_pair, collide_wall, separate_pair, separate_wall,
+    ContactLaw, Impulse, Regime, Repulsion, Wall, collide_pair, collide_wall, separate_pair,
+    separate_wall,
 };
 use crate::disk::Disk;
 use crate::effects::{On, Switch};
@@ -229,16 +230,7 @@ impl<R: Switch, K: Switch, G: Switch> Particles<R, K, G> {
                 self.contact_gap,
                 R::ON,
             );
-            if out.regime != Regime::None {
-                self.events.push(ContactEvent {
-                    time: self.time,
-                    first: i,
-                    second: Some(j),
-                    wall: None,
-                    regime: out.regime,
-                    normal_impulse: out.normal,
-                });
-            }
+            self.record(out, i, Some(j), None);
         }
         for &(i, k) in &wall_contacts {
             let out = collide_wall(
@@ -248,16 +240,7 @@ impl<R: Switch, K: Switch, G: Switch> Particles<R, K, G> {
                 self.contact_gap,
                 R::ON,
             );
-            if out.regime != Regime::None {
-                self.events.push(ContactEvent {
-                    time: self.time,
-                    first: i,
-                    second: None,
-                    wall: Some(k),
-                    regime: out.regime,
-                    normal_impulse: out.normal,
-                });
-            }
+            self.record(out, i, None, Some(k));
         }
         // Sweeps settle chains of overlaps (each sweep fixes every pair it sees; pushing one pair
         // apart can make a neighbour overlap, so repeat until none is left, within a bound).
@@ -286,6 +269,20 @@ impl<R: Switch, K: Switch, G: Switch> Particles<R, K, G> {
             }
             pairs = near_pairs(&self.disks, margin);
             wall_contacts = self.wall_candidates(margin);
+        }
+    }
+
+    /// Keeps a contact that produced an impulse as an event.
+    fn record(&mut self, out: Impulse, first: usize, second: Option<usize>, wall: Option<usize>) {
+        if out.regime != Regime::None {
+            self.events.push(ContactEvent {
+                time: self.time,
+                first,
+                second,
+                wall,
+                regime: out.regime,
+                normal_impulse: out.normal,
+            });
         }
     }
 

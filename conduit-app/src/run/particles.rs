@@ -174,42 +174,55 @@ impl<R: Switch, K: Switch, G: Switch, L: Switch, M: Switch> ParticleSide
     }
 }
 
-/// The resolved model's particle side for `effects`.
-pub fn resolved(setup: &ParticleSetup, effects: Effects) -> Box<dyn ParticleSide> {
-    fn build<R: Switch, K: Switch, G: Switch>(s: &ParticleSetup) -> Box<dyn ParticleSide> {
-        let mut particles = s.particles::<R, K, G>();
+/// Something built for a choice of the three switches both models share (rotation, contacts,
+/// gravity); the dispatch turns the scene's booleans into those types once.
+trait ForSwitches {
+    /// Builds with the chosen switch types.
+    fn build<R: Switch, K: Switch, G: Switch>(self) -> Box<dyn ParticleSide>;
+}
+
+fn dispatch_shared<B: ForSwitches>(e: Effects, b: B) -> Box<dyn ParticleSide> {
+    fn by_g<R: Switch, K: Switch, B: ForSwitches>(e: Effects, b: B) -> Box<dyn ParticleSide> {
+        if e.gravity {
+            b.build::<R, K, On>()
+        } else {
+            b.build::<R, K, Off>()
+        }
+    }
+    fn by_k<R: Switch, B: ForSwitches>(e: Effects, b: B) -> Box<dyn ParticleSide> {
+        if e.collisions {
+            by_g::<R, On, B>(e, b)
+        } else {
+            by_g::<R, Off, B>(e, b)
+        }
+    }
+    if e.rotation {
+        by_k::<On, B>(e, b)
+    } else {
+        by_k::<Off, B>(e, b)
+    }
+}
+
+struct ResolvedBuilder<'a>(&'a ParticleSetup);
+
+impl ForSwitches for ResolvedBuilder<'_> {
+    fn build<R: Switch, K: Switch, G: Switch>(self) -> Box<dyn ParticleSide> {
+        let mut particles = self.0.particles::<R, K, G>();
         // Close to tau = 1/2 the fluid barely damps the period-2 added-mass oscillation of the
         // explicit coupling (a sand disk at 2.5 cells of radius diverges within 100 steps
         // without this); the virtual-mass stabilisation removes it and is exact at steady motion.
         particles.virtual_mass = RESOLVED_VIRTUAL_MASS;
         Box::new(Resolved { particles })
     }
-    fn by_g<R: Switch, K: Switch>(s: &ParticleSetup, e: Effects) -> Box<dyn ParticleSide> {
-        if e.gravity {
-            build::<R, K, On>(s)
-        } else {
-            build::<R, K, Off>(s)
-        }
-    }
-    fn by_k<R: Switch>(s: &ParticleSetup, e: Effects) -> Box<dyn ParticleSide> {
-        if e.collisions {
-            by_g::<R, On>(s, e)
-        } else {
-            by_g::<R, Off>(s, e)
-        }
-    }
-    if effects.rotation {
-        by_k::<On>(setup, effects)
-    } else {
-        by_k::<Off>(setup, effects)
-    }
 }
 
-/// The explicit model's particle side for `effects`.
-pub fn explicit(setup: &ParticleSetup, effects: Effects) -> Box<dyn ParticleSide> {
-    fn build<R: Switch, K: Switch, G: Switch, L: Switch, M: Switch>(
-        s: &ParticleSetup,
+struct ExplicitBuilder<'a>(&'a ParticleSetup, Effects);
+
+impl ExplicitBuilder<'_> {
+    fn with_all<R: Switch, K: Switch, G: Switch, L: Switch, M: Switch>(
+        self,
     ) -> Box<dyn ParticleSide> {
+        let s = self.0;
         let mut model = ExplicitForces::<L, M, R>::new(1.0, s.viscosity);
         model.drag = match s.drag {
             SceneDrag::Cylinder => DragLaw::Cylinder,
@@ -226,43 +239,32 @@ pub fn explicit(setup: &ParticleSetup, effects: Effects) -> Box<dyn ParticleSide
             torques: Vec::new(),
         })
     }
-    fn by_m<R: Switch, K: Switch, G: Switch, L: Switch>(
-        s: &ParticleSetup,
-        e: Effects,
-    ) -> Box<dyn ParticleSide> {
-        if e.added_mass {
-            build::<R, K, G, L, On>(s)
+
+    fn with_lift<R: Switch, K: Switch, G: Switch, L: Switch>(self) -> Box<dyn ParticleSide> {
+        if self.1.added_mass {
+            self.with_all::<R, K, G, L, On>()
         } else {
-            build::<R, K, G, L, Off>(s)
+            self.with_all::<R, K, G, L, Off>()
         }
     }
-    fn by_l<R: Switch, K: Switch, G: Switch>(
-        s: &ParticleSetup,
-        e: Effects,
-    ) -> Box<dyn ParticleSide> {
-        if e.lift {
-            by_m::<R, K, G, On>(s, e)
+}
+
+impl ForSwitches for ExplicitBuilder<'_> {
+    fn build<R: Switch, K: Switch, G: Switch>(self) -> Box<dyn ParticleSide> {
+        if self.1.lift {
+            self.with_lift::<R, K, G, On>()
         } else {
-            by_m::<R, K, G, Off>(s, e)
+            self.with_lift::<R, K, G, Off>()
         }
     }
-    fn by_g<R: Switch, K: Switch>(s: &ParticleSetup, e: Effects) -> Box<dyn ParticleSide> {
-        if e.gravity {
-            by_l::<R, K, On>(s, e)
-        } else {
-            by_l::<R, K, Off>(s, e)
-        }
-    }
-    fn by_k<R: Switch>(s: &ParticleSetup, e: Effects) -> Box<dyn ParticleSide> {
-        if e.collisions {
-            by_g::<R, On>(s, e)
-        } else {
-            by_g::<R, Off>(s, e)
-        }
-    }
-    if effects.rotation {
-        by_k::<On>(setup, effects)
-    } else {
-        by_k::<Off>(setup, effects)
-    }
+}
+
+/// The resolved model's particle side for `effects`.
+pub fn resolved(setup: &ParticleSetup, effects: Effects) -> Box<dyn ParticleSide> {
+    dispatch_shared(effects, ResolvedBuilder(setup))
+}
+
+/// The explicit model's particle side for `effects`.
+pub fn explicit(setup: &ParticleSetup, effects: Effects) -> Box<dyn ParticleSide> {
+    dispatch_shared(effects, ExplicitBuilder(setup, effects))
 }
