@@ -317,6 +317,24 @@ impl Default for Scene {
     }
 }
 
+/// `key = v` must be finite and > 0 (`unit` names the unit in the message).
+fn positive(key: &str, v: f64, unit: &str) -> Result<()> {
+    ensure!(
+        v.is_finite() && v > 0.0,
+        "{key} = {v} is out of range: a finite value > 0 {unit}"
+    );
+    Ok(())
+}
+
+/// `key = v` must be finite and >= 0.
+fn non_negative(key: &str, v: f64, unit: &str) -> Result<()> {
+    ensure!(
+        v.is_finite() && v >= 0.0,
+        "{key} = {v} is out of range: a finite value >= 0 {unit}"
+    );
+    Ok(())
+}
+
 /// Merges `user` into `base`: tables recursively, every other value replaces.
 fn merge(base: &mut toml::Value, user: toml::Value) {
     match (base, user) {
@@ -361,32 +379,17 @@ impl Scene {
 
     /// Checks every value and derives the lattice. Errors name the key and the allowed range.
     pub fn derive(&self) -> Result<Derived> {
-        let positive = |key: &str, v: f64, unit: &str| -> Result<()> {
-            ensure!(
-                v.is_finite() && v > 0.0,
-                "{key} = {v} is out of range: a finite value > 0 {unit}"
-            );
-            Ok(())
-        };
         let c = &self.conduit;
         positive("conduit.length", c.length, "m")?;
         positive("conduit.height", c.height, "m")?;
         let f = &self.fluid;
         positive("fluid.density", f.density, "kg/m^3")?;
         positive("fluid.viscosity", f.viscosity, "m^2/s")?;
-        ensure!(
-            f.gravity.is_finite() && f.gravity >= 0.0,
-            "fluid.gravity = {} is out of range: a finite value >= 0 m/s^2",
-            f.gravity
-        );
+        non_negative("fluid.gravity", f.gravity, "m/s^2")?;
         let i = &self.inlet;
         positive("inlet.max_velocity", i.max_velocity, "m/s")?;
         positive("inlet.exponent", i.exponent, "")?;
-        ensure!(
-            i.ramp_time.is_finite() && i.ramp_time >= 0.0,
-            "inlet.ramp_time = {} is out of range: a finite value >= 0 s",
-            i.ramp_time
-        );
+        non_negative("inlet.ramp_time", i.ramp_time, "s")?;
         if i.profile == InletProfile::BoundaryLayer {
             ensure!(
                 i.boundary_layer_thickness > 0.0 && i.boundary_layer_thickness <= c.height,
@@ -407,11 +410,7 @@ impl Scene {
             "lattice.lattice_velocity = {} is out of range: (0, {mach_velocity:.4}) (Mach < {MACH_LIMIT})",
             l.lattice_velocity
         );
-        ensure!(
-            l.entropic_threshold.is_finite() && l.entropic_threshold >= 0.0,
-            "lattice.entropic_threshold = {} is out of range: a finite value >= 0",
-            l.entropic_threshold
-        );
+        non_negative("lattice.entropic_threshold", l.entropic_threshold, "")?;
         ensure!(
             l.trt_magic.is_finite() && l.trt_magic > 0.0,
             "lattice.trt_magic = {} is out of range: a finite value > 0",
@@ -448,11 +447,7 @@ impl Scene {
         positive("run.duration", r.duration, "s")?;
         positive("run.trajectory_interval", r.trajectory_interval, "s")?;
         positive("run.health_interval", r.health_interval, "s")?;
-        ensure!(
-            r.field_interval.is_finite() && r.field_interval >= 0.0,
-            "run.field_interval = {} is out of range: a finite value >= 0 s (0: no fields)",
-            r.field_interval
-        );
+        non_negative("run.field_interval", r.field_interval, "s (0: no fields)")?;
         let steps = units.steps_for(r.duration).max(1);
         let every = |t: f64| units.steps_for(t).max(1);
         self.check_particles(c, f, dx)?;
@@ -513,31 +508,19 @@ impl Scene {
             models.len() == p.force_models.len(),
             "particles.force_models lists a model twice"
         );
-        ensure!(
-            p.density.is_finite() && p.density > 0.0,
-            "particles.density = {} is out of range: a finite value > 0 kg/m^3",
-            p.density
-        );
+        positive("particles.density", p.density, "kg/m^3")?;
         ensure!(
             (0.0..=1.0).contains(&p.restitution),
             "particles.restitution = {} is out of range: [0, 1]",
             p.restitution
         );
-        ensure!(
-            p.friction.is_finite() && p.friction >= 0.0,
-            "particles.friction = {} is out of range: a finite value >= 0",
-            p.friction
-        );
-        ensure!(
-            p.lift_coefficient.is_finite() && p.lift_coefficient >= 0.0,
-            "particles.lift_coefficient = {} is out of range: a finite value >= 0",
-            p.lift_coefficient
-        );
-        ensure!(
-            p.added_mass_coefficient.is_finite() && p.added_mass_coefficient >= 0.0,
-            "particles.added_mass_coefficient = {} is out of range: a finite value >= 0",
-            p.added_mass_coefficient
-        );
+        non_negative("particles.friction", p.friction, "")?;
+        non_negative("particles.lift_coefficient", p.lift_coefficient, "")?;
+        non_negative(
+            "particles.added_mass_coefficient",
+            p.added_mass_coefficient,
+            "",
+        )?;
         if p.force_models.contains(&ForceModel::Resolved) && p.density <= f.density {
             // Light disks need the virtual-mass stabilisation, which the conduit does not set up.
             bail!(
@@ -550,11 +533,7 @@ impl Scene {
         let margin = dx;
         for (k, d) in p.disk.iter().enumerate() {
             let key = format!("particles.disk[{k}]");
-            ensure!(
-                d.radius.is_finite() && d.radius > 0.0,
-                "{key}.radius = {} is out of range: a finite value > 0 m",
-                d.radius
-            );
+            positive(&format!("{key}.radius"), d.radius, "m")?;
             let cells = d.radius / dx;
             ensure!(
                 cells >= MIN_CELLS_PER_RADIUS,
