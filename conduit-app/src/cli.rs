@@ -412,6 +412,9 @@ pub fn execute(cli: &Cli) -> Result<Report> {
                 // Entropic is BGK (alpha = 2) wherever no node passes the threshold.
                 OperatorArg::Bgk | OperatorArg::Entropic => (tau - 0.5).powi(2),
                 OperatorArg::Trt => a.op.magic,
+                // KBC's higher moments relax at a rate gamma beta set by the flow: no fixed
+                // magic parameter, so no exactness is claimed.
+                OperatorArg::Kbc => f64::NAN,
             };
             let exact = (lambda - 3.0 / 16.0).abs() < 1e-12;
             let mut runs = Vec::new();

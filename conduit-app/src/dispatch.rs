@@ -3,7 +3,7 @@
 use anyhow::Result;
 use clap::ValueEnum;
 use lbm_core::{Bgk, Collision, D2Q9, D3Q19, D3Q27, Lattice, Real, Trt};
-use lbm_entropic::{Entropic, EntropicStats, EquilibriumForm, Polynomial, ProductForm};
+use lbm_entropic::{Entropic, EntropicStats, EquilibriumForm, Kbc, Polynomial, ProductForm};
 
 /// Lattice choice.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -25,6 +25,8 @@ pub enum OperatorArg {
     Trt,
     /// Entropic (alpha from the entropy equality at nodes past the threshold, BGK elsewhere).
     Entropic,
+    /// KBC entropic multi-relaxation (d2q9): closed-form entropic rate for the higher moments.
+    Kbc,
 }
 
 impl OperatorArg {
@@ -34,6 +36,7 @@ impl OperatorArg {
             OperatorArg::Bgk => "bgk",
             OperatorArg::Trt => "trt",
             OperatorArg::Entropic => "entropic",
+            OperatorArg::Kbc => "kbc",
         }
     }
 }
@@ -112,6 +115,7 @@ pub trait OperatorStats {
 
 impl<T: Real> OperatorStats for Bgk<T> {}
 impl<T: Real> OperatorStats for Trt<T> {}
+impl<T: Real> OperatorStats for Kbc<T> {}
 impl<T: Real, E: EquilibriumForm> OperatorStats for Entropic<T, E> {
     fn take_entropic_stats(&self) -> Option<EntropicStats> {
         Some(self.take_stats())
@@ -158,6 +162,7 @@ fn by_operator<L: Lattice, T: Real, J: Job>(spec: OperatorSpec, job: J) -> Resul
     match spec.operator {
         OperatorArg::Bgk => job.run::<L, T, _>(Bgk::<T>::new(spec.tau)?),
         OperatorArg::Trt => job.run::<L, T, _>(Trt::<T>::with_magic(spec.tau, spec.magic)?),
+        OperatorArg::Kbc => job.run::<L, T, _>(Kbc::<T>::new::<L>(spec.tau)?),
         OperatorArg::Entropic => match spec.equilibrium {
             EquilibriumArg::Polynomial => job.run::<L, T, _>(
                 Entropic::<T, Polynomial>::with_equilibrium::<L>(spec.tau)?

@@ -106,3 +106,30 @@ fn lbmpy_cavity_bgk_diverges_entropic_survives() {
     assert!(ent.stable, "{:?}", ent.details["health_failure"]);
     assert_eq!(ent.steps, 1000);
 }
+
+/// KBC (Karlin, Boesch & Chikatamarla 2014, Phys. Rev. E 90:031302, whose Fig. 2 is this double
+/// shear layer): finite where BGK diverges, at Re 30000 and 1e5, E/E0 in (0.9, 1.0] (measured
+/// 0.956 and 0.972). (The lbmpy cavity at omega 1.9999 is beyond it: the lid corner diverges at
+/// step 850, where the alpha operator's positivity rule holds.)
+#[test]
+fn kbc_survives_the_shear_layer() {
+    for re in [30_000.0, 100_000.0] {
+        let kbc = shear_layer(OperatorArg::Kbc, re);
+        assert!(kbc.stable, "Re {re}: {:?}", kbc.details["health_failure"]);
+        let ratio = kbc.error["kinetic_energy_ratio"];
+        assert!(ratio > 0.9 && ratio <= 1.0, "Re {re}: E/E0 {ratio}");
+        assert_eq!(kbc.steps, 6400);
+    }
+}
+
+/// Taylor-Green, tau 0.8 (analytical decaying vortex): KBC keeps second order on a smooth flow
+/// (its higher moments relax at the entropic rate, the shear ones at the BGK rate).
+#[test]
+fn kbc_is_second_order_on_taylor_green() {
+    let errs: Vec<f64> = CONVERGENCE_NS
+        .iter()
+        .map(|&n| taylor_green(OperatorSpec::new(OperatorArg::Kbc, 0.8), n).l2_velocity)
+        .collect();
+    let order = observed_order(&CONVERGENCE_NS, &errs);
+    assert!((order - 2.0).abs() < 0.1, "order {order}, errors {errs:?}");
+}

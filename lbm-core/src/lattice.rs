@@ -69,8 +69,10 @@ macro_rules! descriptor {
             const OPPOSITE: &'static [usize] = &opposites::<$q>(&$c);
             type Pops<V: Copy> = [V; $q];
             #[inline(always)]
-            fn pops_from_fn<V: Copy>(f: impl FnMut(usize) -> V) -> [V; $q] {
-                core::array::from_fn(f)
+            fn pops_from_fn<V: Copy>(mut f: impl FnMut(usize) -> V) -> [V; $q] {
+                // Spelled out rather than `core::array::from_fn`, which is not always inlined
+                // into SIMD kernels (each lane operation then becomes an out-of-line call).
+                [$(f($i),)*]
             }
             #[inline(always)]
             fn for_each_direction(mut f: impl FnMut(usize)) {

@@ -31,10 +31,12 @@
 pub mod alpha;
 pub mod equilibrium;
 pub mod h_function;
+pub mod kbc;
 pub mod operator;
 pub mod stats;
 
 pub use alpha::{AlphaOutcome, AlphaSolver, AlphaStatus};
 pub use equilibrium::{EquilibriumForm, Polynomial, ProductForm};
+pub use kbc::Kbc;
 pub use operator::{DEFAULT_THRESHOLD, Entropic, EntropicError};
 pub use stats::EntropicStats;

@@ -39,6 +39,14 @@ pub enum EntropicError {
         /// The lattice asked for.
         lattice: &'static str,
     },
+    /// The KBC shear basis is the D2Q9 one.
+    #[error(
+        "the KBC operator is implemented on d2q9 only, not {lattice}: its shear/higher-moment split uses the D2Q9 natural moments; use the entropic (alpha) operator"
+    )]
+    KbcLattice {
+        /// The lattice asked for.
+        lattice: &'static str,
+    },
 }
 
 /// Entropic lattice BGK (Karlin, Ferrante & Oettinger 1999; Ansumali & Karlin 2002) with the

@@ -234,13 +234,13 @@ pub fn collide_wall(
 /// round-off overlaps (12 against 200+ sweeps on the benchmark packing).
 pub const SEPARATION_SLACK: f64 = 1e-6;
 
-/// Moves overlapping disks apart along their line of centres, in inverse proportion to their
-/// masses, so that they are SEPARATION_SLACK apart (momentum is untouched: a position correction
-/// only).
-pub fn separate_pair(a: &mut Disk, b: &mut Disk) -> bool {
+/// Moves disks closer than `min_gap` apart along their line of centres, in inverse proportion to
+/// their masses, so that they are `min_gap` plus SEPARATION_SLACK apart (momentum is untouched: a
+/// position correction only).
+pub fn separate_pair(a: &mut Disk, b: &mut Disk, min_gap: f64) -> bool {
     let d = [b.center[0] - a.center[0], b.center[1] - a.center[1]];
     let dist = (d[0] * d[0] + d[1] * d[1]).sqrt();
-    let overlap = a.radius + b.radius - dist;
+    let overlap = a.radius + b.radius + min_gap - dist;
     if overlap <= 0.0 {
         return false;
     }
@@ -260,9 +260,9 @@ pub fn separate_pair(a: &mut Disk, b: &mut Disk) -> bool {
     true
 }
 
-/// Moves a disk that overlaps `wall` back onto the fluid side, SEPARATION_SLACK r away.
-pub fn separate_wall(disk: &mut Disk, wall: &Wall) -> bool {
-    let overlap = disk.radius - wall.distance(disk.center);
+/// Moves a disk closer than `min_gap` to `wall` back to `min_gap` plus SEPARATION_SLACK r.
+pub fn separate_wall(disk: &mut Disk, wall: &Wall, min_gap: f64) -> bool {
+    let overlap = disk.radius + min_gap - wall.distance(disk.center);
     if overlap <= 0.0 {
         return false;
     }

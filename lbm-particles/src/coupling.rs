@@ -56,6 +56,8 @@ pub struct DiskCoupling {
     exchange: Exchange,
     forces: Vec<[f64; 2]>,
     torques: Vec<f64>,
+    mean_forces: Vec<[f64; 2]>,
+    mean_torques: Vec<f64>,
     first: bool,
 }
 
@@ -73,6 +75,8 @@ impl DiskCoupling {
             exchange: Exchange::default(),
             forces: vec![[0.0; 2]; n],
             torques: vec![0.0; n],
+            mean_forces: vec![[0.0; 2]; n],
+            mean_torques: vec![0.0; n],
             first: true,
         }
     }
@@ -106,6 +110,22 @@ impl DiskCoupling {
     /// Hydrodynamic torque on each disk about its centre during the last step.
     pub fn torques(&self) -> &[f64] {
         &self.torques
+    }
+
+    /// Hydrodynamic force on each disk averaged over the last two steps.
+    ///
+    /// Near tau = 1/2 the non-equilibrium populations flip sign every step (they relax by the
+    /// factor 1 - 1/tau ~ -1), so the link-wise force carries a period-2 part; fed back through
+    /// the disk velocity into the moving bounce-back it grows (seen at tau = 0.5005 with disks of
+    /// 2.5-5 cells radius). The mean of two successive steps removes that part and keeps the
+    /// steady force, as Ladd (1994, J. Fluid Mech. 271:285) averaged his link forces.
+    pub fn mean_forces(&self) -> &[[f64; 2]] {
+        &self.mean_forces
+    }
+
+    /// Hydrodynamic torque on each disk averaged over the last two steps (see [`Self::mean_forces`]).
+    pub fn mean_torques(&self) -> &[f64] {
+        &self.mean_torques
     }
 
     /// Whether cell (x, y) is covered by a disk (after the last fill).
@@ -207,8 +227,9 @@ impl DiskCoupling {
     /// Covering, refill, bounce-back and momentum exchange for one step (D2Q9).
     pub fn apply<T: Real>(&mut self, f: &mut Populations<D2Q9, T>) {
         assert_eq!((f.grid().nx(), f.grid().ny()), (self.nx, self.ny));
-        self.forces.iter_mut().for_each(|v| *v = [0.0; 2]);
-        self.torques.iter_mut().for_each(|v| *v = 0.0);
+        let first = self.first;
+        let previous_forces = std::mem::replace(&mut self.forces, vec![[0.0; 2]; self.disks.len()]);
+        let previous_torques = std::mem::replace(&mut self.torques, vec![0.0; self.disks.len()]);
         let (newly_covered, uncovered) = self.rasterise();
         for &(c, k) in &newly_covered {
             let (x, y) = (c % self.nx, c / self.nx);
@@ -257,6 +278,15 @@ impl DiskCoupling {
             }
         }
         self.bounce_back(f);
+        for k in 0..self.disks.len() {
+            let (f0, t0) = if first {
+                (self.forces[k], self.torques[k])
+            } else {
+                (previous_forces[k], previous_torques[k])
+            };
+            self.mean_forces[k] = [0, 1].map(|a| 0.5 * (self.forces[k][a] + f0[a]));
+            self.mean_torques[k] = 0.5 * (self.torques[k] + t0);
+        }
     }
 
     fn bounce_back<T: Real>(&mut self, f: &mut Populations<D2Q9, T>) {

@@ -72,6 +72,9 @@ pub struct Particles<R: Switch = On, K: Switch = On, G: Switch = On> {
     pub substeps: u32,
     /// Gap below which an approaching pair is resolved as a contact.
     pub contact_gap: f64,
+    /// Smallest gap the position corrections keep between disks and from walls (0: touching is
+    /// allowed). A resolved coupling wants a fluid cell between any two surfaces.
+    pub min_gap: f64,
     /// Virtual-mass coefficient C (0: off) for light disks.
     pub virtual_mass: f64,
     /// Added-mass coefficient C_m moved to the left-hand side, (m + C_m m_f) dv/dt = F, for force
@@ -98,6 +101,7 @@ impl<R: Switch, K: Switch, G: Switch> Particles<R, K, G> {
             fluid_density: 0.0,
             substeps: 1,
             contact_gap: 0.0,
+            min_gap: 0.0,
             virtual_mass: 0.0,
             added_mass: 0.0,
             time: 0.0,
@@ -218,7 +222,8 @@ impl<R: Switch, K: Switch, G: Switch> Particles<R, K, G> {
             .map(|d| d.radius)
             .fold(f64::INFINITY, f64::min);
         let skin = CONTACT_SKIN * smallest.min(1e300);
-        let margin = self.contact_gap.max(0.0) + skin;
+        let min_gap = self.min_gap.max(0.0);
+        let margin = self.contact_gap.max(min_gap) + skin;
         let mut pairs = near_pairs(&self.disks, margin);
         let mut wall_contacts = self.wall_candidates(margin);
         for &(i, j) in &pairs {
@@ -249,19 +254,19 @@ impl<R: Switch, K: Switch, G: Switch> Particles<R, K, G> {
             let mut moved = false;
             for &(i, j) in &pairs {
                 let (head, tail) = self.disks.split_at_mut(j);
-                moved |= separate_pair(&mut head[i], &mut tail[0]);
+                moved |= separate_pair(&mut head[i], &mut tail[0], min_gap);
             }
             for &(i, k) in &wall_contacts {
-                moved |= separate_wall(&mut self.disks[i], &self.walls[k]);
+                moved |= separate_wall(&mut self.disks[i], &self.walls[k], min_gap);
             }
             sweeps += 1;
             if moved {
                 continue;
             }
-            let overlapping = near_pairs(&self.disks, 0.0);
+            let overlapping = near_pairs(&self.disks, min_gap);
             let missed = overlapping.iter().any(|p| pairs.binary_search(p).is_err());
             let wall_missed = self
-                .wall_candidates(0.0)
+                .wall_candidates(min_gap)
                 .iter()
                 .any(|c| !wall_contacts.contains(c));
             if !missed && !wall_missed {

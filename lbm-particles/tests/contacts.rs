@@ -197,3 +197,35 @@ fn free_fall_with_buoyancy() {
     let want = -9.81 * (1.0 - 1.0 / 2.5) * 1.0;
     assert!((p.disks[0].velocity[1] - want).abs() < 1e-12);
 }
+
+/// With `min_gap` the position corrections keep that gap: disks pressed on a bed and onto each
+/// other by gravity settle min_gap apart (to the slack), never closer.
+#[test]
+fn min_gap_is_kept_between_disks_and_from_walls() {
+    let bed = Wall {
+        point: [0.0, 0.0],
+        normal: [0.0, 1.0],
+    };
+    let low = disk([10.0, 3.5], 3.0, 2.5, [0.0, -0.2], 0.0);
+    let high = disk([10.5, 10.0], 2.0, 2.5, [0.0, -0.3], 0.0);
+    let mut p: Particles = Particles::new(vec![low, high], vec![bed]);
+    p.gravity = [0.0, -0.01];
+    p.fluid_density = 1.0;
+    p.contact_gap = 1.0;
+    p.min_gap = 1.0;
+    let mut closest_pair = f64::INFINITY;
+    let mut closest_wall = f64::INFINITY;
+    for _ in 0..400 {
+        p.step(1.0, &[[0.0; 2]; 2], &[0.0; 2]);
+        let (a, b) = (&p.disks[0], &p.disks[1]);
+        let d = (a.center[0] - b.center[0]).hypot(a.center[1] - b.center[1]);
+        closest_pair = closest_pair.min(d - a.radius - b.radius);
+        for x in &p.disks {
+            closest_wall = closest_wall.min(bed.distance(x.center) - x.radius);
+        }
+    }
+    assert!(closest_pair >= 1.0 - 1e-9, "pair gap {closest_pair}");
+    assert!(closest_wall >= 1.0 - 1e-9, "wall gap {closest_wall}");
+    // Resting: the lower disk sits on the bed at the gap (to a fraction of a cell).
+    assert!((bed.distance(p.disks[0].center) - 3.0 - 1.0).abs() < 0.05);
+}

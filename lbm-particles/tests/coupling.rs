@@ -94,3 +94,33 @@ fn resting_disk_matches_fixed_obstacle() {
     assert!((fa[1] - fb[1]).abs() < 1e-12);
     assert!((a.halo().disks.torques()[0] - b.halo().obstacles[0].torque()[2]).abs() < 1e-12);
 }
+
+/// The two-step mean force is the average of the link forces of the last two steps (and equals
+/// the force itself on the first step), so it keeps a steady force and removes a period-2 part.
+#[test]
+fn mean_force_averages_the_last_two_steps() {
+    let n = 48;
+    let disk = Disk::at_rest([20.3, 23.6], 5.0, 2.0);
+    let halo = WithDisks {
+        sides: Periodic,
+        disks: DiskCoupling::new(n, n, vec![disk]),
+    };
+    let mut sim =
+        Simulation::<D2Q9, f64, _>::new(Grid::new_2d(n, n).unwrap(), Bgk::new(0.6).unwrap())
+            .with_halo(halo)
+            .with_force(UniformForce([1e-5, 0.0, 0.0]));
+    sim.step();
+    let c = &sim.halo().disks;
+    assert_eq!(c.mean_forces()[0], c.forces()[0]);
+    let mut previous = (c.forces()[0], c.torques()[0]);
+    for _ in 0..20 {
+        sim.step();
+        let c = &sim.halo().disks;
+        let (f, t) = (c.forces()[0], c.torques()[0]);
+        for a in 0..2 {
+            assert!((c.mean_forces()[0][a] - 0.5 * (f[a] + previous.0[a])).abs() < 1e-18);
+        }
+        assert!((c.mean_torques()[0] - 0.5 * (t + previous.1)).abs() < 1e-18);
+        previous = (f, t);
+    }
+}

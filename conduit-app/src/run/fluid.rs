@@ -219,7 +219,7 @@ where
     }
     fn hydro(&self) -> (&[[f64; 2]], &[f64]) {
         match self.sim.halo().disks.coupling() {
-            Some(c) => (c.forces(), c.torques()),
+            Some(c) => (c.mean_forces(), c.mean_torques()),
             None => (&[], &[]),
         }
     }

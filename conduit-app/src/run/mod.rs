@@ -19,8 +19,8 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use lbm_boundaries::Profile;
-use lbm_core::{Bgk, Trt};
-use lbm_entropic::{Entropic, Polynomial};
+use lbm_core::{Bgk, D2Q9, Trt};
+use lbm_entropic::{Entropic, Kbc, Polynomial};
 use lbm_particles::{ContactLaw, Disk, DiskCoupling, Exchange, Wall};
 use serde::{Deserialize, Serialize};
 
@@ -179,6 +179,16 @@ fn channel<D: DiskLink>(scene: &Scene, derived: &Derived, disks: D) -> Result<Bo
             ny,
             Entropic::<f64, Polynomial>::new(tau)?
                 .with_threshold(scene.lattice.entropic_threshold)?,
+            p,
+            rule,
+            outlet,
+            disks,
+            developed,
+        )?),
+        SceneOperator::Kbc => Box::new(Channel::new(
+            nx,
+            ny,
+            Kbc::<f64>::new::<D2Q9>(tau)?,
             p,
             rule,
             outlet,

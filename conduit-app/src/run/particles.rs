@@ -12,7 +12,7 @@ use serde_json::Value;
 use crate::scene::{Effects, SceneDrag};
 
 /// Gap (cells) at which contacts act.
-pub const CONTACT_GAP_CELLS: f64 = 1.0;
+pub const CONTACT_GAP_CELLS: f64 = 2.0;
 
 /// Virtual-mass coefficient of the resolved model (see [`lbm_particles::Particles`]).
 pub const RESOLVED_VIRTUAL_MASS: f64 = 1.0;
@@ -73,10 +73,12 @@ impl ParticleSetup {
         p.gravity = self.gravity;
         p.fluid_density = 1.0;
         p.law = self.law;
-        // Contacts act one cell before touching, so that at least one fluid cell stays between a
-        // disk and a wall or another disk (the coupling needs it, and a thinner film at tau close
-        // to 1/2 is unstable); both models use the same rule so their trajectories compare.
+        // Contacts act one cell before touching and the position corrections keep that gap, so
+        // that at least one fluid cell stays between a disk and a wall or another disk (the
+        // coupling needs it: touching disks at tau close to 1/2 spin each other up through the
+        // sealed wedge); both models use the same rule so their trajectories compare.
         p.contact_gap = CONTACT_GAP_CELLS;
+        p.min_gap = CONTACT_GAP_CELLS;
         // Repulsion over one cell, scaled by the heaviest buoyant weight (as in the settling
         // validation): slows approaching disks before they can overlap.
         let weight = self

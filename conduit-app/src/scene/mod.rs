@@ -136,8 +136,10 @@ pub enum SceneOperator {
     Bgk,
     /// TRT.
     Trt,
-    /// Entropic.
+    /// Entropic (Karlin's alpha from the entropy equality at nodes past the threshold).
     Entropic,
+    /// KBC entropic multi-relaxation (closed-form entropic stabiliser of the higher moments).
+    Kbc,
 }
 
 impl SceneOperator {
@@ -147,6 +149,7 @@ impl SceneOperator {
             SceneOperator::Bgk => "bgk",
             SceneOperator::Trt => "trt",
             SceneOperator::Entropic => "entropic",
+            SceneOperator::Kbc => "kbc",
         }
     }
 }
