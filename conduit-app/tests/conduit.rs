@@ -284,3 +284,44 @@ fn default_scene_with_bgk_is_stopped_by_the_health_monitor() {
             > 1
     );
 }
+
+/// The default scene (the paper's case, tau = 0.5005) runs to its end with the KBC operator, both
+/// force models, every disk inside the conduit, and the two models' trajectories compared.
+#[test]
+fn the_default_scene_completes_with_kbc() {
+    let dir = tmp("default");
+    let out_dir = dir.join("out");
+    let out = conduit(&[
+        "--json",
+        "run",
+        "--out",
+        out_dir.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let s = json_of(&out)["details"].clone();
+    assert_eq!(s["stable"], true);
+    assert_eq!(s["steps"], 3600);
+    assert_eq!(s["inside_conduit"], true);
+    let per_particle = s["trajectory_difference"]["per_particle"]
+        .as_array()
+        .unwrap();
+    assert_eq!(per_particle.len(), 6);
+    for p in per_particle {
+        // Similar, not equal: within the conduit height (5 cm) of each other.
+        let max = p["max_distance_m"].as_f64().unwrap();
+        assert!(max > 0.0 && max < 0.05, "{p}");
+    }
+    for name in [
+        "trajectories.csv",
+        "collisions.csv",
+        "trajectories.png",
+        "summary.json",
+    ] {
+        assert!(out_dir.join(name).exists(), "{name}");
+    }
+}
