@@ -15,11 +15,22 @@ pub fn periodic_case<L: Lattice, T: Real, C: Collision<L, T>>(
     collision: C,
     kernel: Kernel,
 ) -> Result<Simulation<L, T, C>> {
-    let grid = Grid::cube(L::D, n)?;
+    periodic_box(Grid::cube(L::D, n)?, collision, kernel)
+}
+
+/// The same vortex flow (one period along x and y) on any periodic `grid`.
+pub fn periodic_box<L: Lattice, T: Real, C: Collision<L, T>>(
+    grid: Grid,
+    collision: C,
+    kernel: Kernel,
+) -> Result<Simulation<L, T, C>> {
+    let (kx, ky) = (
+        2.0 * std::f64::consts::PI / grid.nx() as f64,
+        2.0 * std::f64::consts::PI / grid.ny() as f64,
+    );
     let mut sim = Simulation::new(grid, collision).with_kernel(kernel);
-    let k = 2.0 * std::f64::consts::PI / n as f64;
     sim.populations_mut().fill_equilibrium(|x, y, _| {
-        let (x, y) = (x as f64 * k, y as f64 * k);
+        let (x, y) = (x as f64 * kx, y as f64 * ky);
         (
             T::one(),
             [
@@ -41,6 +52,8 @@ pub fn default_steps(cells: usize) -> u64 {
 pub struct Bench {
     /// Cells per axis.
     pub n: usize,
+    /// A 2D `nx` x `ny` box instead of `n`^D (d2q9).
+    pub shape: Option<(usize, usize)>,
     /// Timed steps (after a short warm-up).
     pub steps: u64,
     /// Code path.
@@ -68,7 +81,11 @@ impl Job for Bench {
         self,
         collision: C,
     ) -> Result<BenchRun> {
-        let mut sim = periodic_case::<L, T, C>(self.n, collision, self.kernel)?;
+        let grid = match self.shape {
+            Some((nx, ny)) => Grid::new_2d(nx, ny)?,
+            None => Grid::cube(L::D, self.n)?,
+        };
+        let mut sim = periodic_box::<L, T, C>(grid, collision, self.kernel)?;
         sim.run(3.min(self.steps));
         let start = Instant::now();
         sim.run(self.steps);

@@ -309,6 +309,12 @@ pub struct BenchArgs {
     /// Cells per side (the box is N^2 or N^3).
     #[arg(long, default_value_t = 1024)]
     pub n: usize,
+    /// Cells along x of a 2D box (d2q9, with --ny; overrides --n), e.g. a conduit scene's grid.
+    #[arg(long, requires = "ny")]
+    pub nx: Option<usize>,
+    /// Cells along y of a 2D box (d2q9, with --nx).
+    #[arg(long, requires = "nx")]
+    pub ny: Option<usize>,
     /// Lattice.
     #[arg(long, value_enum, default_value = "d2q9")]
     pub lattice: LatticeArg,
@@ -641,16 +647,29 @@ pub fn execute(cli: &Cli) -> Result<Report> {
             finish_run(run, &options, cli.json, true)
         }
         Command::Bench(a) => {
-            check_n(a.n)?;
+            let shape = a.nx.zip(a.ny);
             let sp = spec(&a.op, a.tau)?;
             let dim = if a.lattice == LatticeArg::D2q9 { 2 } else { 3 };
-            let cells = a.n.checked_pow(dim).context("--n too large")?;
+            let cells = match shape {
+                Some((nx, ny)) => {
+                    if a.lattice != LatticeArg::D2q9 {
+                        bail!("--nx/--ny give a 2D box: use them with --lattice d2q9");
+                    }
+                    check_n(nx.min(ny)).context("--nx/--ny")?;
+                    nx.checked_mul(ny).context("--nx x --ny too large")?
+                }
+                None => {
+                    check_n(a.n)?;
+                    a.n.checked_pow(dim).context("--n too large")?
+                }
+            };
             let steps = a.steps.unwrap_or_else(|| bench::default_steps(cells));
             if steps == 0 {
                 bail!("--steps = 0 is out of range: at least one step");
             }
             let job = Bench {
                 n: a.n,
+                shape,
                 steps,
                 kernel: a.op.kernel.into(),
             };

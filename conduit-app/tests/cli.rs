@@ -63,6 +63,19 @@ fn bench_reports_mlups() {
     assert!(v["mlups"].as_f64().unwrap() > 0.0);
 }
 
+/// `--nx --ny`: a conduit-shaped periodic box, so a scene's MLUPS compare on the same grid.
+#[test]
+fn bench_takes_a_rectangular_box() {
+    let out = conduit(&[
+        "bench", "--nx", "100", "--ny", "12", "--steps", "5", "--json",
+    ]);
+    assert!(out.status.success());
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    let v: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
+    assert_eq!(v["details"]["cells"], 1200);
+    assert_eq!(v["stable"], true);
+}
+
 fn rejects(args: &[&str], needle: &str) {
     let out = conduit(args);
     let stderr = String::from_utf8_lossy(&out.stderr);
@@ -85,6 +98,12 @@ fn bad_input_exits_nonzero_with_a_clear_message() {
     rejects(&["validate", "taylor-green", "--n", "3"], "at least 4");
     rejects(&["bench", "--n", "2"], "at least 4");
     rejects(&["bench", "--threads", "0"], "threads");
+    rejects(
+        &["bench", "--nx", "64", "--ny", "16", "--lattice", "d3q19"],
+        "d2q9",
+    );
+    rejects(&["bench", "--nx", "64"], "--ny");
+    rejects(&["bench", "--nx", "64", "--ny", "2"], "at least 4");
     rejects(&["validate", "taylor-green", "--operator", "mrt"], "mrt");
 }
 

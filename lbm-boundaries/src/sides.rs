@@ -150,9 +150,21 @@ impl<T: Real> DomainSides<T> {
 
     /// Applies every side to the halo of `f` at step `time`.
     pub fn fill<L: Lattice>(&self, f: &mut Populations<L, T>, time: u64) {
-        f.wrap_x();
-        f.wrap_y();
-        f.wrap_z();
+        // Periodic copies only along axes that have a periodic face: on the others every halo slot
+        // the interior pulls is written by the face rules below (walls cover the corners).
+        let periodic = |a: usize| {
+            matches!(self.side(Face::from_axis(a, true)), Side::Periodic)
+                || matches!(self.side(Face::from_axis(a, false)), Side::Periodic)
+        };
+        if periodic(0) {
+            f.wrap_x();
+        }
+        if periodic(1) {
+            f.wrap_y();
+        }
+        if periodic(2) {
+            f.wrap_z();
+        }
         for face in Face::ALL {
             if face.axis() >= L::D {
                 continue;
@@ -209,6 +221,25 @@ impl<T: Real> DomainSides<T> {
             })
             .collect();
         let grid = *f.grid();
+        if L::D == 2 && axis == 1 {
+            // A 2D bed or roof: for each direction the ghost values of the whole face form one
+            // contiguous row (the layer's opposite population shifted by c_x), so copy rows.
+            let nx = grid.nx();
+            let layer = if inward > 0 { 0 } else { grid.ny() - 1 };
+            let r_layer = grid.line(layer, 0);
+            for &(i, ladd) in &moving {
+                let c = L::C[i];
+                let r_ghost = (r_layer as i64 - c[1] as i64) as usize;
+                let src = f.index(L::OPPOSITE[i], 1, r_layer);
+                let dst = f.index(i, (1 - c[0] as i64) as usize, r_ghost);
+                let data = f.data_mut();
+                data.copy_within(src..src + nx, dst);
+                if ladd != T::zero() {
+                    data[dst..dst + nx].iter_mut().for_each(|v| *v += ladd);
+                }
+            }
+            return;
+        }
         Self::for_each_node(&grid, face, |cell| {
             for &(i, ladd) in &moving {
                 let value = own(f, L::OPPOSITE[i], cell) + ladd;

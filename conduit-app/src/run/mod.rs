@@ -431,12 +431,12 @@ impl Run {
                 for (m, model) in self.models.iter().enumerate() {
                     if let Err(e) = model.fluid.health(HEALTH_MACH_LIMIT) {
                         let advice = match self.scene.lattice.operator {
-                            SceneOperator::Entropic => format!(
-                                "; this scene already uses the entropic operator: raise lattice.cells_across (now {}) so that tau - 1/2 = {:.1e} grows with the resolution",
+                            SceneOperator::Entropic | SceneOperator::Kbc => format!(
+                                "; this scene already uses an entropic operator: raise lattice.cells_across (now {}) so that tau - 1/2 = {:.1e} grows with the resolution",
                                 self.derived.ny,
                                 self.derived.tau - 0.5
                             ),
-                            _ => "; set lattice.operator = \"entropic\"".to_string(),
+                            _ => "; set lattice.operator = \"kbc\" (entropic)".to_string(),
                         };
                         self.outcome.failure = Some(format!(
                             "model {}: {e} (time {:.4} s){advice}",

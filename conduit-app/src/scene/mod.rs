@@ -455,10 +455,17 @@ impl Scene {
         let every = |t: f64| units.steps_for(t).max(1);
         self.check_particles(c, f, dx)?;
         let cells_per_radius = self.particles.disk.iter().map(|d| d.radius / dx).collect();
-        let mut warnings = units.warnings.clone();
+        // The generic near-1/2 warning is about BGK-like operators; the entropic ones are the fix.
+        let stabilised = matches!(l.operator, SceneOperator::Entropic | SceneOperator::Kbc);
+        let mut warnings: Vec<String> = units
+            .warnings
+            .iter()
+            .filter(|w| !(stabilised && w.starts_with("relaxation time tau")))
+            .cloned()
+            .collect();
         if l.operator == SceneOperator::Bgk && units.tau < lbm_core::units::TAU_WARN {
             warnings.push(format!(
-                "BGK at tau = {:.5}: expect the health monitor to stop the run; use lattice.operator = \"entropic\" or raise lattice.cells_across",
+                "BGK at tau = {:.5}: expect the health monitor to stop the run; use lattice.operator = \"kbc\" (entropic) or raise lattice.cells_across",
                 units.tau
             ));
         }
