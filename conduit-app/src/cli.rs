@@ -12,6 +12,7 @@ use crate::dispatch::{
 use crate::report::Report;
 use crate::run::{self, Run as ConduitRun, checkpoint, summary};
 use crate::scene::Scene;
+use crate::study::{self, cases::StudyCase};
 use crate::validate::cavity::{self, Cavity};
 use crate::validate::couette::Couette;
 use crate::validate::cylinder::{self, Cylinder, CylinderCase};
@@ -48,6 +49,43 @@ pub enum Command {
     Run(RunArgs),
     /// Continue a run from a checkpoint written by `run --checkpoint-every`.
     Resume(ResumeArgs),
+    /// What accuracy costs in time: a case at every resolution x operator x precision, error
+    /// against time (study.csv, study.png, a markdown table); `effects`: the cost of each effect.
+    Study(StudyArgs),
+}
+
+/// `study` options.
+#[derive(Debug, Args)]
+pub struct StudyArgs {
+    /// Case: a validation case with a reference, the conduit scene against its finest grid, or
+    /// `effects` (the scene with each effect switched off in turn).
+    #[arg(value_enum)]
+    pub case: StudyCase,
+    /// Resolutions, comma separated (each case's own n: cells per side, channel width, cells per
+    /// cylinder diameter, the scene's cells_across); default: the case's sweep.
+    #[arg(long, value_delimiter = ',', value_parser = clap::value_parser!(usize))]
+    pub n: Vec<usize>,
+    /// Operators, comma separated (default: bgk,trt,entropic, or the case's usual ones).
+    #[arg(long, value_delimiter = ',', value_enum)]
+    pub operator: Vec<OperatorArg>,
+    /// Precisions, comma separated (default: f32,f64 where the case runs both).
+    #[arg(long, value_delimiter = ',', value_enum)]
+    pub precision: Vec<PrecisionArg>,
+    /// Output folder for study.csv and study.png (effects: effects.csv); default study-CASE.
+    #[arg(long)]
+    pub out: Option<std::path::PathBuf>,
+    /// The CI-sized sweep (well under 30 s on 2 cores).
+    #[arg(long)]
+    pub quick: bool,
+    /// Relaxation time (taylor-green and poiseuille; default 0.8).
+    #[arg(long)]
+    pub tau: Option<f64>,
+    /// Reynolds number (cavity; default 100, a Ghia table).
+    #[arg(long)]
+    pub re: Option<f64>,
+    /// Scene file (conduit and effects; default: the default scene).
+    #[arg(long)]
+    pub scene: Option<std::path::PathBuf>,
 }
 
 /// `scene` options.
@@ -608,6 +646,7 @@ pub fn execute(cli: &Cli) -> Result<Report> {
             Ok(report)
         }
         Command::Scene(a) => scene_command(a, cli.json),
+        Command::Study(a) => study::execute(a, cli.json),
         Command::Run(a) => {
             let scene = match &a.scene {
                 Some(path) => Scene::from_file(path)?,

@@ -20,4 +20,5 @@ pub mod dispatch;
 pub mod report;
 pub mod run;
 pub mod scene;
+pub mod study;
 pub mod validate;

@@ -340,7 +340,15 @@ impl Run {
         }
     }
 
-    /// Advances every model by one step; returns false once a model went unhealthy.
+    /// Advances every model by `steps` steps, without health checks, samples or output (for
+    /// benchmarks that time the stepping alone).
+    pub fn advance(&mut self, steps: u64) {
+        for _ in 0..steps {
+            self.step();
+        }
+    }
+
+    /// Advances every model by one step.
     fn step(&mut self) {
         let (dx, dt) = (self.derived.dx, self.derived.dt);
         let time = (self.outcome.steps + 1) as f64 * dt;

@@ -154,6 +154,18 @@ impl SceneOperator {
     }
 }
 
+impl From<crate::dispatch::OperatorArg> for SceneOperator {
+    fn from(o: crate::dispatch::OperatorArg) -> Self {
+        use crate::dispatch::OperatorArg;
+        match o {
+            OperatorArg::Bgk => SceneOperator::Bgk,
+            OperatorArg::Trt => SceneOperator::Trt,
+            OperatorArg::Entropic => SceneOperator::Entropic,
+            OperatorArg::Kbc => SceneOperator::Kbc,
+        }
+    }
+}
+
 /// Lattice parameters.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -31,6 +31,10 @@ pub const REFERENCE: &str = "Schaefer & Turek (1996), Notes Numer. Fluid Mech. 5
 /// 0.05, i.e. about 5.62 + 20 u^2.
 pub const U_PEAK: f64 = 0.03;
 
+/// Reference drag coefficient of case 2D-1 (featflow high-order value, inside Schaefer & Turek's
+/// bounds [5.57, 5.59]; refdata/schaefer_turek_1996_2d1.csv).
+pub const CD_REFERENCE: f64 = 5.57953523384;
+
 /// Which benchmark case.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum CylinderCase {

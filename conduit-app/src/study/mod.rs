@@ -1,0 +1,541 @@
+//! `conduit study`: what accuracy costs in time.
+//!
+//! Each case runs every combination of resolution, operator and precision through exactly the
+//! code its `validate` (or `run`) command runs, and records the error against the case's reference
+//! beside the stepping time. The outputs are `study.csv`, `study.png` (error against wall time,
+//! log-log, one series per operator/precision, the Pareto front) and a markdown table of the
+//! cheapest configuration reaching each target error. `study effects` times the default scene with
+//! each effect switched off in turn.
+
+pub mod cases;
+pub mod conduit;
+pub mod effects;
+pub mod plot;
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use serde::Serialize;
+
+use crate::cli::StudyArgs;
+use crate::dispatch::PrecisionArg;
+use crate::report::{Report, observed_order};
+use crate::scene::{Scene, SceneOperator};
+use cases::{StudyCase, Sweep};
+
+/// Observed order a second-order case must show in each series (issue: slope -2 +- 0.15).
+pub const ORDER_BAND: (f64, f64) = (1.85, 2.15);
+
+/// Target errors of the markdown table.
+pub const TARGETS: [f64; 4] = [1e-2, 1e-3, 1e-4, 1e-5];
+
+/// One configuration's outcome: a row of `study.csv`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Row {
+    /// Case name.
+    pub case: String,
+    /// Lattice.
+    pub lattice: String,
+    /// Collision operator.
+    pub operator: String,
+    /// Precision.
+    pub precision: String,
+    /// Resolution (the case's characteristic cells).
+    pub n: usize,
+    /// Steps run.
+    pub steps: u64,
+    /// Stepping wall time (s).
+    pub wall_seconds: f64,
+    /// Million lattice-node updates per second.
+    pub mlups: f64,
+    /// What `error` measures.
+    pub error_metric: String,
+    /// Error against the reference (NaN where the run diverged or is the reference itself).
+    pub error: f64,
+    /// Whether the run stayed healthy.
+    pub stable: bool,
+}
+
+impl Row {
+    /// Operator and precision, the series this row belongs to.
+    pub fn series(&self) -> String {
+        format!("{}/{}", self.operator, self.precision)
+    }
+
+    /// Whether the row has a usable error (healthy run, finite error).
+    pub fn measured(&self) -> bool {
+        self.stable && self.error.is_finite() && self.error > 0.0
+    }
+}
+
+/// Header of `study.csv`.
+pub const CSV_HEADER: &str =
+    "case,lattice,operator,precision,n,steps,wall_seconds,mlups,error_metric,error,stable";
+
+/// Writes `rows` as CSV.
+pub fn write_csv(path: &Path, rows: &[Row]) -> Result<()> {
+    let mut text = String::from(CSV_HEADER);
+    text.push('\n');
+    for r in rows {
+        writeln!(
+            text,
+            "{},{},{},{},{},{},{:.6},{:.3},{},{:.6e},{}",
+            r.case,
+            r.lattice,
+            r.operator,
+            r.precision,
+            r.n,
+            r.steps,
+            r.wall_seconds,
+            r.mlups,
+            r.error_metric,
+            r.error,
+            r.stable
+        )
+        .expect("writing to a String");
+    }
+    std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))
+}
+
+/// What one operator/precision series shows: its observed order and, for f32, where it stops
+/// improving.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SeriesFit {
+    /// `operator/precision`.
+    pub series: String,
+    /// Negated least-squares slope of log(error) against log(n), over the points before the
+    /// floor.
+    pub order: f64,
+    /// Points fitted.
+    pub points: usize,
+    /// The resolution past which refining improves the error by less than 2x (a second-order
+    /// scheme gains 4x per doubling): the round-off floor. None if every step improved.
+    pub floor_n: Option<usize>,
+    /// The error at `floor_n`.
+    pub floor_error: Option<f64>,
+}
+
+/// Fits every series of `rows` (healthy points only, sorted by n).
+pub fn fit_series(rows: &[Row]) -> Vec<SeriesFit> {
+    let mut groups: BTreeMap<String, Vec<&Row>> = BTreeMap::new();
+    for r in rows.iter().filter(|r| r.measured()) {
+        groups.entry(r.series()).or_default().push(r);
+    }
+    groups
+        .into_iter()
+        .map(|(series, mut pts)| {
+            pts.sort_by_key(|r| r.n);
+            let mut last = pts.len();
+            let mut floor = None;
+            for k in 1..pts.len() {
+                if pts[k].error > 0.5 * pts[k - 1].error {
+                    floor = Some(pts[k - 1]);
+                    last = k;
+                    break;
+                }
+            }
+            let ns: Vec<usize> = pts[..last].iter().map(|r| r.n).collect();
+            let errs: Vec<f64> = pts[..last].iter().map(|r| r.error).collect();
+            let order = if ns.len() >= 2 {
+                observed_order(&ns, &errs)
+            } else {
+                f64::NAN
+            };
+            SeriesFit {
+                series,
+                order,
+                points: ns.len(),
+                floor_n: floor.map(|r| r.n),
+                floor_error: floor.map(|r| r.error),
+            }
+        })
+        .collect()
+}
+
+/// The rows no faster row beats in error, fastest first.
+pub fn pareto(rows: &[Row]) -> Vec<&Row> {
+    let mut pts: Vec<&Row> = rows.iter().filter(|r| r.measured()).collect();
+    pts.sort_by(|a, b| a.wall_seconds.total_cmp(&b.wall_seconds));
+    let mut best = f64::INFINITY;
+    pts.into_iter()
+        .filter(|r| {
+            let keep = r.error < best;
+            best = best.min(r.error);
+            keep
+        })
+        .collect()
+}
+
+/// The cheapest healthy row whose error reaches `target`.
+pub fn cheapest(rows: &[Row], target: f64) -> Option<&Row> {
+    rows.iter()
+        .filter(|r| r.measured() && r.error <= target)
+        .min_by(|a, b| a.wall_seconds.total_cmp(&b.wall_seconds))
+}
+
+/// The markdown shown on stdout: every row, each series' fit, the cheapest per target.
+pub fn markdown(title: &str, rows: &[Row], fits: &[SeriesFit]) -> String {
+    let mut s = format!("## {title}\n\n");
+    let metric = rows.first().map(|r| r.error_metric.as_str()).unwrap_or("");
+    s.push_str(&format!(
+        "| operator | precision | n | steps | wall (s) | MLUPS | {metric} |\n|---|---|---|---|---|---|---|\n"
+    ));
+    for r in rows {
+        let err = if r.stable {
+            format!("{:.3e}", r.error)
+        } else {
+            "diverged".into()
+        };
+        s.push_str(&format!(
+            "| {} | {} | {} | {} | {:.4} | {:.1} | {} |\n",
+            r.operator, r.precision, r.n, r.steps, r.wall_seconds, r.mlups, err
+        ));
+    }
+    if !fits.is_empty() {
+        s.push_str(
+            "\n| series | observed order | points | stops improving at n |\n|---|---|---|---|\n",
+        );
+        for f in fits {
+            let floor = match (f.floor_n, f.floor_error) {
+                (Some(n), Some(e)) => format!("{n} (error {e:.2e})"),
+                _ => "-".into(),
+            };
+            let order = if f.order.is_finite() {
+                format!("{:.3}", f.order)
+            } else {
+                "none fits".into()
+            };
+            s.push_str(&format!(
+                "| {} | {order} | {} | {floor} |\n",
+                f.series, f.points
+            ));
+        }
+    }
+    s.push_str(
+        "\n| target error | cheapest configuration | wall (s) | error |\n|---|---|---|---|\n",
+    );
+    for t in TARGETS {
+        match cheapest(rows, t) {
+            Some(r) => s.push_str(&format!(
+                "| {t:.0e} | {} {} n = {} | {:.4} | {:.2e} |\n",
+                r.operator, r.precision, r.n, r.wall_seconds, r.error
+            )),
+            None => s.push_str(&format!("| {t:.0e} | not reached | - | - |\n")),
+        }
+    }
+    s
+}
+
+/// Writes study.csv and study.png into `out` (created if needed).
+pub fn write_outputs(out: &Path, title: &str, rows: &[Row]) -> Result<()> {
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    write_csv(&out.join("study.csv"), rows)?;
+    plot::draw(&out.join("study.png"), title, rows)
+}
+
+fn precision_name(p: PrecisionArg) -> &'static str {
+    match p {
+        PrecisionArg::F32 => "f32",
+        PrecisionArg::F64 => "f64",
+    }
+}
+
+fn scene_of(a: &StudyArgs) -> Result<Scene> {
+    match &a.scene {
+        Some(path) => Scene::from_file(path),
+        None => Ok(Scene::default()),
+    }
+}
+
+fn print_markdown(text: &str, json: bool) {
+    if json {
+        eprint!("{text}");
+    } else {
+        print!("{text}");
+    }
+}
+
+/// Runs `conduit study` and returns its report (the markdown goes to stdout, or to stderr with
+/// `--json`).
+pub fn execute(a: &StudyArgs, json: bool) -> Result<Report> {
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| format!("study-{}", a.case.name()).into());
+    if a.case == StudyCase::Effects {
+        return effects_report(a, &out, json);
+    }
+    let (default_ns, default_ops, default_precisions) = cases::defaults(a.case, a.quick);
+    let ns = if a.n.is_empty() {
+        default_ns
+    } else {
+        a.n.clone()
+    };
+    let mut rows = match a.case {
+        StudyCase::Conduit => {
+            if a.precision.contains(&PrecisionArg::F32) {
+                anyhow::bail!("--precision f32: the conduit app runs in f64 only");
+            }
+            let mut base = scene_of(a)?;
+            if a.quick {
+                base.run.duration = base.run.duration.min(0.1);
+            }
+            let operators: Vec<Option<SceneOperator>> = if a.operator.is_empty() {
+                vec![None]
+            } else {
+                a.operator
+                    .iter()
+                    .map(|o| Some(SceneOperator::from(*o)))
+                    .collect()
+            };
+            let mut rows = Vec::new();
+            for op in operators {
+                rows.extend(conduit::run(&base, &ns, op)?.0);
+            }
+            rows
+        }
+        _ => {
+            let sweep = Sweep {
+                case: a.case,
+                ns,
+                operators: if a.operator.is_empty() {
+                    default_ops.iter().map(|s| s.to_string()).collect()
+                } else {
+                    a.operator.iter().map(|o| o.name().to_string()).collect()
+                },
+                precisions: if a.precision.is_empty() {
+                    default_precisions.iter().map(|s| s.to_string()).collect()
+                } else {
+                    a.precision
+                        .iter()
+                        .map(|p| precision_name(*p).to_string())
+                        .collect()
+                },
+                tau: a.tau,
+                re: a.re,
+            };
+            cases::run(&sweep)?
+        }
+    };
+    rows.sort_by_key(|r| (r.series(), r.n));
+    let title = match a.case {
+        StudyCase::Cavity => format!(
+            "cavity Re {}: error against Ghia et al. (1982) vs time",
+            a.re.unwrap_or(100.0)
+        ),
+        StudyCase::Conduit => "conduit scene: distance from the finest grid vs time".to_string(),
+        c => format!("{}: error vs time", c.name()),
+    };
+    let mut fits = fit_series(&rows);
+    if a.case == StudyCase::Conduit {
+        // Against its own finest grid the error is C (n^-p - finest^-p), not a power law.
+        for f in &mut fits {
+            let pts: Vec<(usize, f64)> = rows
+                .iter()
+                .filter(|r| r.series() == f.series)
+                .map(|r| (r.n, r.error))
+                .collect();
+            let finest = rows.iter().map(|r| r.n).max().unwrap_or(0);
+            f.order = conduit::fitted_order(&pts, finest);
+            f.points = pts
+                .iter()
+                .filter(|(n, e)| *n < finest && e.is_finite())
+                .count();
+            f.floor_n = None;
+            f.floor_error = None;
+        }
+    }
+    let text = markdown(&title, &rows, &fits);
+    print_markdown(&text, json);
+    write_outputs(&out, &title, &rows)?;
+    let mut report = crate::validate::blank_report(
+        &format!("study-{}", a.case.name()),
+        rows.first().map(|r| r.lattice.as_str()).unwrap_or("d2q9"),
+        rows.iter().map(|r| r.n).max().unwrap_or(0),
+        reference(a.case),
+    );
+    let distinct = |f: fn(&Row) -> &str| {
+        let mut v: Vec<&str> = rows.iter().map(f).collect();
+        v.dedup();
+        v.sort_unstable();
+        v.dedup();
+        v.join(",")
+    };
+    report.operator = distinct(|r| &r.operator);
+    report.precision = distinct(|r| &r.precision);
+    report.steps = rows.iter().map(|r| r.steps).sum();
+    report.wall_seconds = rows.iter().map(|r| r.wall_seconds).sum();
+    report.mlups =
+        rows.iter().map(|r| r.mlups * r.wall_seconds).sum::<f64>() / report.wall_seconds.max(1e-12);
+    report.stable = rows.iter().all(|r| r.stable);
+    report.kernel = "simd".into();
+    report.simd_level = lbm_core::lane::simd_level_name().into();
+    report.threads = rayon::current_num_threads();
+    for f in &fits {
+        let key = f.series.replace('/', "_");
+        report.error.insert(format!("order_{key}"), f.order);
+        if let Some(n) = f.floor_n {
+            report.error.insert(format!("floor_n_{key}"), n as f64);
+        }
+        if a.case == StudyCase::TaylorGreen {
+            report
+                .tolerance
+                .insert(format!("order_{key}_min"), ORDER_BAND.0);
+            report
+                .tolerance
+                .insert(format!("order_{key}_max"), ORDER_BAND.1);
+        }
+    }
+    report.details = serde_json::json!({
+        "rows": rows,
+        "series": fits,
+        "pareto": pareto(&rows),
+        "targets": TARGETS.iter().map(|&t| serde_json::json!({
+            "target": t,
+            "cheapest": cheapest(&rows, t),
+        })).collect::<Vec<_>>(),
+        "out": out,
+        "markdown": text,
+    });
+    report.judge();
+    Ok(report)
+}
+
+fn reference(case: StudyCase) -> &'static str {
+    match case {
+        StudyCase::TaylorGreen => crate::validate::taylor_green::REFERENCE,
+        StudyCase::Poiseuille => crate::validate::poiseuille::REFERENCE,
+        StudyCase::Cavity => crate::validate::cavity::REFERENCE,
+        StudyCase::Cylinder => crate::validate::cylinder::REFERENCE,
+        StudyCase::Conduit => "the same scene on its finest grid (no published reference)",
+        StudyCase::Effects => "none: times only",
+    }
+}
+
+fn effects_report(a: &StudyArgs, out: &Path, json: bool) -> Result<Report> {
+    if !a.n.is_empty() || !a.operator.is_empty() || !a.precision.is_empty() {
+        anyhow::bail!(
+            "study effects takes no --n, --operator or --precision: it runs the scene as given with each effect switched off"
+        );
+    }
+    let base = scene_of(a)?;
+    let rows = effects::run(&base, a.quick.then_some(0.05))?;
+    let text = effects::markdown(&rows);
+    print_markdown(&text, json);
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    effects::write_csv(&out.join("effects.csv"), &rows)?;
+    let mut report = crate::validate::blank_report(
+        "study-effects",
+        "d2q9",
+        base.lattice.cells_across,
+        reference(StudyCase::Effects),
+    );
+    report.operator = base.lattice.operator.name().into();
+    report.precision = "f64".into();
+    report.steps = rows.iter().map(|r| r.steps).sum();
+    report.wall_seconds = rows.iter().map(|r| r.wall_seconds).sum();
+    report.kernel = "simd".into();
+    report.simd_level = lbm_core::lane::simd_level_name().into();
+    report.threads = rayon::current_num_threads();
+    // Every variant must complete but those that say why they may not.
+    report.stable = rows
+        .iter()
+        .filter(|r| r.may_stop.is_empty())
+        .all(|r| r.stable);
+    let phase = |name: &str, f: fn(&crate::run::Phases) -> f64| {
+        rows.iter()
+            .find(|r| r.variant == name)
+            .map(|r| f(&r.phases))
+    };
+    for (key, value) in [
+        (
+            "collisions_s_without_collisions",
+            phase("no-collisions", |p| p.collisions),
+        ),
+        (
+            "particles_s_without_particles",
+            phase("fluid-only", |p| p.particles),
+        ),
+        (
+            "collisions_s_without_particles",
+            phase("fluid-only", |p| p.collisions),
+        ),
+    ] {
+        if let Some(v) = value {
+            report.error.insert(key.into(), v);
+            report.tolerance.insert(format!("{key}_max"), 0.0);
+        }
+    }
+    report.details = serde_json::json!({ "rows": rows, "out": out, "markdown": text });
+    report.judge();
+    Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(op: &str, p: &str, n: usize, wall: f64, error: f64) -> Row {
+        Row {
+            case: "t".into(),
+            lattice: "d2q9".into(),
+            operator: op.into(),
+            precision: p.into(),
+            n,
+            steps: 1,
+            wall_seconds: wall,
+            mlups: 1.0,
+            error_metric: "e".into(),
+            error,
+            stable: true,
+        }
+    }
+
+    #[test]
+    fn second_order_series_has_order_two_and_no_floor() {
+        let rows: Vec<Row> = [16, 32, 64]
+            .iter()
+            .map(|&n| row("bgk", "f64", n, n as f64, 5.0 / (n * n) as f64))
+            .collect();
+        let fits = fit_series(&rows);
+        assert_eq!(fits.len(), 1);
+        assert!((fits[0].order - 2.0).abs() < 1e-12);
+        assert_eq!(fits[0].floor_n, None);
+    }
+
+    #[test]
+    fn a_floor_is_found_where_refining_stops_paying() {
+        let errs = [4e-2, 1e-2, 2.5e-3, 2e-3];
+        let rows: Vec<Row> = [16, 32, 64, 128]
+            .iter()
+            .zip(errs)
+            .map(|(&n, e)| row("bgk", "f32", n, n as f64, e))
+            .collect();
+        let fits = fit_series(&rows);
+        assert_eq!(fits[0].floor_n, Some(64));
+        assert_eq!(fits[0].points, 3);
+        assert!((fits[0].order - 2.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn pareto_keeps_only_rows_no_faster_row_beats() {
+        let rows = vec![
+            row("a", "f64", 1, 1.0, 1e-2),
+            row("b", "f64", 1, 2.0, 2e-2),
+            row("c", "f64", 1, 3.0, 1e-3),
+        ];
+        let front: Vec<&str> = pareto(&rows).iter().map(|r| r.operator.as_str()).collect();
+        assert_eq!(front, ["a", "c"]);
+        assert_eq!(
+            cheapest(&rows, 1.5e-2).map(|r| r.operator.as_str()),
+            Some("a")
+        );
+        assert_eq!(
+            cheapest(&rows, 5e-3).map(|r| r.operator.as_str()),
+            Some("c")
+        );
+        assert!(cheapest(&rows, 1e-4).is_none());
+    }
+}

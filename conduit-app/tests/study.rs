@@ -1,0 +1,160 @@
+//! `conduit study`: error against time, the series' observed order, and the effect costs.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn conduit(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_conduit"))
+        .args(args)
+        .output()
+        .expect("conduit runs")
+}
+
+fn temp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("conduit-study-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+fn json_of(out: &Output) -> serde_json::Value {
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let last = stdout.lines().last().expect("a JSON line");
+    serde_json::from_str(last).expect("valid JSON")
+}
+
+/// Taylor-Green in diffusive scaling converges at second order (refdata/
+/// lbm_analytical_and_accuracy.csv); the study must show it for every operator and precision.
+#[test]
+fn taylor_green_study_shows_second_order_in_every_series() {
+    let dir = temp("tg");
+    let out = conduit(&[
+        "study",
+        "taylor-green",
+        "--quick",
+        "--json",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v = json_of(&out);
+    assert_eq!(v["case"], "study-taylor-green");
+    assert_eq!(v["passed"], true);
+    let series = v["details"]["series"].as_array().unwrap();
+    assert_eq!(series.len(), 6, "bgk, trt, entropic in f32 and f64");
+    for s in series {
+        let order = s["order"].as_f64().unwrap();
+        assert!(
+            (order - 2.0).abs() <= 0.15,
+            "{}: order {order}",
+            s["series"]
+        );
+    }
+    let csv = std::fs::read_to_string(dir.join("study.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "case,lattice,operator,precision,n,steps,wall_seconds,mlups,error_metric,error,stable"
+    );
+    assert_eq!(
+        lines.count(),
+        18,
+        "3 operators x 2 precisions x 3 resolutions"
+    );
+    let png = std::fs::read(dir.join("study.png")).unwrap();
+    assert_eq!(&png[..4], b"\x89PNG");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A switched-off effect costs nothing: its phase is never entered, so its time is exactly 0.
+#[test]
+fn effects_study_zeroes_the_phase_of_each_switched_off_effect() {
+    let dir = temp("effects");
+    let out = conduit(&[
+        "study",
+        "effects",
+        "--quick",
+        "--json",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v = json_of(&out);
+    let rows = v["details"]["rows"].as_array().unwrap();
+    let row = |name: &str| rows.iter().find(|r| r["variant"] == name).unwrap();
+    assert_eq!(row("no-collisions")["phases"]["collisions"], 0.0);
+    assert_eq!(row("fluid-only")["phases"]["particles"], 0.0);
+    assert_eq!(row("fluid-only")["phases"]["collisions"], 0.0);
+    assert!(row("all")["phases"]["collisions"].as_f64().unwrap() > 0.0);
+    assert!(row("all")["phases"]["particles"].as_f64().unwrap() > 0.0);
+    assert_eq!(
+        row("resolved-only")["models"],
+        serde_json::json!(["resolved"])
+    );
+    assert_eq!(
+        row("explicit-only")["models"],
+        serde_json::json!(["explicit"])
+    );
+    for r in rows.iter().filter(|r| r["may_stop"] == "") {
+        assert_eq!(r["stable"], true, "{}", r["variant"]);
+    }
+    let csv = std::fs::read_to_string(dir.join("effects.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + rows.len());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The conduit's convergence is judged against its own finest grid (no published trajectory).
+#[test]
+fn conduit_study_measures_the_distance_from_the_finest_grid() {
+    let dir = temp("conduit");
+    let out = conduit(&[
+        "study",
+        "conduit",
+        "--quick",
+        "--json",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v = json_of(&out);
+    let rows = v["details"]["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 2);
+    let coarse = rows.iter().find(|r| r["n"] == 40).unwrap();
+    let finest = rows.iter().find(|r| r["n"] == 44).unwrap();
+    // The finest grid is the reference: no error of its own (NaN is written as null).
+    assert!(finest["error"].is_null());
+    let d = coarse["error"].as_f64().unwrap();
+    // In 0.1 s the disks fall a few cells; two grids 10% apart cannot differ by a conduit height.
+    assert!(d > 0.0 && d < 0.2, "distance {d} of the height");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn study_rejects_options_a_case_cannot_take() {
+    for (args, needle) in [
+        (vec!["study", "effects", "--n", "40"], "takes no --n"),
+        (vec!["study", "conduit", "--precision", "f32"], "f64 only"),
+        (vec!["study", "taylor-green", "--n", "3"], "at least 4"),
+        (vec!["study", "conduit", "--n", "20"], "cells"),
+    ] {
+        let out = conduit(&args);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
+        assert!(
+            stderr.contains(needle),
+            "{args:?}: {stderr} lacks {needle:?}"
+        );
+    }
+}
