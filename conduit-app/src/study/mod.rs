@@ -110,8 +110,9 @@ pub struct SeriesFit {
     pub order: f64,
     /// Points fitted.
     pub points: usize,
-    /// The resolution past which refining improves the error by less than 2x (a second-order
-    /// scheme gains 4x per doubling): the round-off floor. None if every step improved.
+    /// f32 only: the resolution past which refining improves the error by less than 2x (a
+    /// second-order scheme gains 4x per doubling): the round-off floor. None if every step
+    /// improved, and for f64.
     pub floor_n: Option<usize>,
     /// The error at `floor_n`.
     pub floor_error: Option<f64>,
@@ -129,8 +130,11 @@ pub fn fit_series(rows: &[Row]) -> Vec<SeriesFit> {
             pts.sort_by_key(|r| r.n);
             let mut last = pts.len();
             let mut floor = None;
+            // Only single precision is searched for a round-off floor; an f64 series that stops
+            // converging (a case's modelling error, or exactness to round-off) is fitted as it is.
+            let single = pts.first().is_some_and(|r| r.precision == "f32");
             for k in 1..pts.len() {
-                if pts[k].error > 0.5 * pts[k - 1].error {
+                if single && pts[k].error > 0.5 * pts[k - 1].error {
                     floor = Some(pts[k - 1]);
                     last = k;
                     break;

@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# Regenerates README's "What accuracy costs" section data: every `conduit study` case with its
+# default sweep, into docs/study/<case>/ (study.csv, study.png or effects.csv) and
+# docs/study/<case>.md (the markdown table). About 6 minutes on 2 cores, release build excluded.
+# Run it alone: other load on the machine changes the times.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cargo build --release --locked -p conduit-app --bin conduit
+for case in taylor-green poiseuille cavity cylinder conduit effects; do
+    echo "== study $case" >&2
+    # A case whose sweep holds a diverged run exits 1; its table is still written.
+    ./target/release/conduit study "$case" --out "docs/study/$case" > "docs/study/$case.md" || true
+done
