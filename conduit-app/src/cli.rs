@@ -74,7 +74,7 @@ pub struct StudyArgs {
     /// Output folder for study.csv and study.png (effects: effects.csv); default study-CASE.
     #[arg(long)]
     pub out: Option<std::path::PathBuf>,
-    /// The CI-sized sweep (well under 30 s on 2 cores).
+    /// The CI-sized sweep (each case under 30 s on 2 cores; cylinder at twice the inlet Mach).
     #[arg(long)]
     pub quick: bool,
     /// Relaxation time (taylor-green and poiseuille; default 0.8).

@@ -56,6 +56,8 @@ pub struct Sweep {
     pub tau: Option<f64>,
     /// Reynolds number (cavity).
     pub re: Option<f64>,
+    /// The CI-sized sweep (cylinder: twice the inlet Mach number, half the steps).
+    pub quick: bool,
 }
 
 /// Default resolutions, operators and precisions of a case (`quick`: the CI-sized sweep).
@@ -75,7 +77,8 @@ pub fn defaults(
         // Below 20 cells per diameter tau = 0.5 + 0.003 n is too close to 1/2 for BGK here
         // (n = 12 and 16 diverge within 600 steps).
         (StudyCase::Cylinder, false) => (vec![20, 24, 28], vec!["bgk"], vec!["f64"]),
-        (StudyCase::Cylinder, true) => (vec![20], vec!["bgk"], vec!["f64"]),
+        // Quick: twice the inlet Mach number (tau 0.57 at n = 12), 19 s for both grids.
+        (StudyCase::Cylinder, true) => (vec![12, 16], vec!["bgk"], vec!["f64"]),
         (StudyCase::Conduit, false) => (vec![40, 44, 47, 50], vec![], vec!["f64"]),
         (StudyCase::Conduit, true) => (vec![40, 44], vec![], vec!["f64"]),
         (StudyCase::Effects, _) => (vec![], vec![], vec![]),
@@ -100,7 +103,12 @@ fn command(s: &Sweep, n: usize, operator: &str, precision: &str) -> Vec<String> 
             push("tau", s.tau.unwrap_or(0.8).to_string())
         }
         StudyCase::Cavity => push("re", s.re.unwrap_or(100.0).to_string()),
-        StudyCase::Cylinder => push("case", "2d-1".into()),
+        StudyCase::Cylinder => {
+            push("case", "2d-1".into());
+            if s.quick {
+                push("u-peak", (2.0 * cylinder::U_PEAK).to_string());
+            }
+        }
         StudyCase::Conduit | StudyCase::Effects => {}
     }
     args

@@ -319,6 +319,7 @@ pub fn execute(a: &StudyArgs, json: bool) -> Result<Report> {
                 },
                 tau: a.tau,
                 re: a.re,
+                quick: a.quick,
             };
             cases::run(&sweep)?
         }
