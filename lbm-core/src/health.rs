@@ -2,6 +2,7 @@
 
 use rayon::prelude::*;
 
+use crate::lane::Lane;
 use crate::lattice::Lattice;
 use crate::moments::density_momentum;
 use crate::populations::Populations;
@@ -84,12 +85,13 @@ pub fn check_where<L: Lattice, T: Real>(
 ) -> Result<HealthReport, HealthError> {
     let g = *f.grid();
     let lines: Vec<usize> = (0..g.lines()).filter(|&r| g.is_interior_line(r)).collect();
+    let level = fearless_simd::Level::new();
     let per_line: Vec<Result<HealthReport, HealthError>> = lines
         .par_iter()
         .map(|&r| {
-            // Row-wise moments first (contiguous, vectorisable); only a line with a failing cell
-            // is scanned again cell by cell, which names the first failure exactly.
-            scan_line_rows(f, r, mach_limit, &include)
+            // Row-wise moments first (contiguous, SIMD); only a line with a failing cell is
+            // scanned again cell by cell, which names the first failure exactly.
+            scan_line_rows(level, f, r, mach_limit, &include)
                 .ok_or(())
                 .or_else(|()| scan_line_cells(f, r, step, mach_limit, &include))
         })
@@ -108,8 +110,98 @@ pub fn check_where<L: Lattice, T: Real>(
     Ok(total)
 }
 
-/// The health of line `r` from its rows of populations, or `None` if some included cell fails.
+/// Extremes over the included cells of part of a line, in f64; `finite` is false if one of
+/// their populations was not finite.
+#[derive(Clone, Copy)]
+struct Partial {
+    min_rho: f64,
+    max_rho: f64,
+    max_ratio: f64,
+    finite: bool,
+}
+
+impl Partial {
+    const EMPTY: Self = Self {
+        min_rho: f64::INFINITY,
+        max_rho: f64::NEG_INFINITY,
+        max_ratio: 0.0,
+        finite: true,
+    };
+
+    fn merge(self, o: Self) -> Self {
+        Self {
+            min_rho: self.min_rho.min(o.min_rho),
+            max_rho: self.max_rho.max(o.max_rho),
+            max_ratio: self.max_ratio.max(o.max_ratio),
+            finite: self.finite && o.finite,
+        }
+    }
+}
+
+/// Cells `k0..` of a line (its population rows `rows`) in blocks of `V::LANES`: lane-wise
+/// density extremes, largest |j|^2 / rho^2, and a probe (the sum of rho + |j|^2) that is finite
+/// only if every population was. A block holding an excluded cell goes cell by cell. Returns the
+/// extremes and the first cell not done.
+#[inline(always)]
+fn scan_blocks<L: Lattice, T: Real, V: Lane<Scalar = T>>(
+    token: V::Token,
+    rows: &L::Pops<&[T]>,
+    k0: usize,
+    keep: &impl Fn(usize) -> bool,
+) -> (Partial, usize) {
+    let nx = rows[0].len();
+    let lanes = V::LANES;
+    let mut min_rho = V::splat(token, T::c(f64::INFINITY));
+    let mut max_rho = V::splat(token, T::c(f64::NEG_INFINITY));
+    let mut max_ratio = V::splat(token, T::zero());
+    let mut probe = V::splat(token, T::zero());
+    let mut out = Partial::EMPTY;
+    let mut k = k0;
+    while k + lanes <= nx {
+        if (k..k + lanes).all(keep) {
+            let pops: L::Pops<V> = L::pops_from_fn(|i| V::load(token, &rows[i][k..]));
+            // The moments of `density_momentum`, as in the cell-by-cell scan.
+            let (rho, j) = density_momentum::<L, V>(&pops);
+            let m2 = j[0] * j[0] + j[1] * j[1] + j[2] * j[2];
+            min_rho = min_rho.min(rho);
+            max_rho = max_rho.max(rho);
+            max_ratio = max_ratio.max(m2 / (rho * rho));
+            probe = probe + rho + m2;
+        } else {
+            for x in (k..k + lanes).filter(|&x| keep(x)) {
+                out = out.merge(scan_cell::<L, T>(rows, x));
+            }
+        }
+        k += lanes;
+    }
+    for l in 0..lanes {
+        out = out.merge(Partial {
+            min_rho: min_rho.lane(l).f64(),
+            max_rho: max_rho.lane(l).f64(),
+            max_ratio: max_ratio.lane(l).f64(),
+            finite: probe.lane(l).is_finite(),
+        });
+    }
+    (out, k)
+}
+
+/// The extremes of cell `x` alone, the same arithmetic as one lane of [`scan_blocks`].
+fn scan_cell<L: Lattice, T: Real>(rows: &L::Pops<&[T]>, x: usize) -> Partial {
+    let pops: L::Pops<T> = L::pops_from_fn(|i| rows[i][x]);
+    let (rho, j) = density_momentum::<L, T>(&pops);
+    let m2 = j[0] * j[0] + j[1] * j[1] + j[2] * j[2];
+    Partial {
+        min_rho: rho.f64(),
+        max_rho: rho.f64(),
+        max_ratio: (m2 / (rho * rho)).f64(),
+        finite: (rho + m2).is_finite(),
+    }
+}
+
+/// The health of line `r` from its rows of populations (SIMD over cells), or `None` if some
+/// included cell may fail: that line is then decided cell by cell.
 fn scan_line_rows<L: Lattice, T: Real>(
+    level: fearless_simd::Level,
     f: &Populations<L, T>,
     r: usize,
     mach_limit: f64,
@@ -119,66 +211,29 @@ fn scan_line_rows<L: Lattice, T: Real>(
     let (y, z) = g.line_coords(r);
     let nx = g.nx();
     let data = f.data();
-    let cs = L::CS2.sqrt();
-    let mut rep = HealthReport {
-        min_density: f64::INFINITY,
-        max_density: f64::NEG_INFINITY,
-        max_mach: 0.0,
-    };
-    // Chunks of cells on the stack: no allocation, and the sums stay in cache.
-    const CHUNK: usize = 64;
-    for x0 in (0..nx).step_by(CHUNK) {
-        let n = CHUNK.min(nx - x0);
-        let mut rho = [T::zero(); CHUNK];
-        let mut j = [[T::zero(); CHUNK]; 3];
-        // The same order of additions as `density_momentum`, so the figures are identical.
-        let mut started = [false; 3];
-        for i in 0..L::Q {
-            let start = f.index(i, 1 + x0, r);
-            let row = &data[start..start + n];
-            if i == 0 {
-                rho[..n].copy_from_slice(row);
-            } else {
-                rho[..n].iter_mut().zip(row).for_each(|(s, &v)| *s += v);
-            }
-            for (a, ja) in j.iter_mut().enumerate().take(L::D) {
-                let ja = &mut ja[..n];
-                match (L::C[i][a], started[a]) {
-                    (1, false) => ja.copy_from_slice(row),
-                    (1, true) => ja.iter_mut().zip(row).for_each(|(s, &v)| *s += v),
-                    (-1, false) => ja.iter_mut().zip(row).for_each(|(s, &v)| *s = -v),
-                    (-1, true) => ja.iter_mut().zip(row).for_each(|(s, &v)| *s -= v),
-                    _ => continue,
-                }
-                started[a] = true;
-            }
-        }
-        // Branch-free over the chunk (squared Mach, no square root per cell); a line that may
-        // fail is left to the cell-by-cell scan, which decides exactly.
-        let limit2 = (mach_limit * cs).powi(2) * (1.0 - 1e-12);
-        let mut bad = false;
-        let mut max_ratio = 0.0f64;
-        for k in 0..n {
-            if !include(x0 + k, y, z) {
-                continue;
-            }
-            let density = rho[k].f64();
-            let m2 = j[0][k].f64().powi(2) + j[1][k].f64().powi(2) + j[2][k].f64().powi(2);
-            let ok = density > 0.0
-                && density.is_finite()
-                && m2.is_finite()
-                && m2 < limit2 * density * density;
-            bad |= !ok;
-            rep.min_density = rep.min_density.min(density);
-            rep.max_density = rep.max_density.max(density);
-            max_ratio = max_ratio.max(m2 / (density * density));
-        }
-        if bad {
-            return None;
-        }
-        rep.max_mach = rep.max_mach.max(max_ratio.sqrt() / cs);
+    let rows: L::Pops<&[T]> = L::pops_from_fn(|i| {
+        let start = f.index(i, 1, r);
+        &data[start..start + nx]
+    });
+    let keep = |x: usize| include(x, y, z);
+    let (blocks, next) = fearless_simd::dispatch!(level, simd => scan_blocks::<L, T, T::Simd<_>>(simd, &rows, 0, &keep));
+    let mut p = blocks;
+    for x in (next..nx).filter(|&x| keep(x)) {
+        p = p.merge(scan_cell::<L, T>(&rows, x));
     }
-    Some(rep)
+    // Squared Mach against a limit lowered by a few roundings of the ratio: a line that passes
+    // here passes the exact cell-by-cell test, and one that may not is left to it.
+    let cs = L::CS2.sqrt();
+    let limit2 = (mach_limit * cs).powi(2) * (1.0 - (64.0 * T::EPSILON_F64).max(1e-12));
+    let empty = p.min_rho == f64::INFINITY;
+    if !p.finite || !(empty || p.min_rho > 0.0) || p.max_ratio >= limit2 || p.max_ratio.is_nan() {
+        return None;
+    }
+    Some(HealthReport {
+        min_density: p.min_rho,
+        max_density: p.max_rho,
+        max_mach: p.max_ratio.sqrt() / cs,
+    })
 }
 
 /// The health of line `r` cell by cell, with the first failing cell and what failed.
@@ -275,6 +330,55 @@ mod tests {
             .fill_equilibrium(|_, _, _| (1.0, [0.4, 0.0, 0.0]));
         let err = sim.health(DEFAULT_MACH_LIMIT).unwrap_err();
         assert!(matches!(err.issue, HealthIssue::Mach { .. }));
+    }
+
+    /// The SIMD row scan, with a ragged tail and excluded cells, against the cell-by-cell scan.
+    fn simd_rows_match_cells<T: Real>() {
+        let mut sim =
+            Simulation::<D2Q9, T, _>::new(Grid::new_2d(37, 5).unwrap(), Bgk::new(0.8).unwrap());
+        sim.populations_mut().fill_equilibrium(|x, y, _| {
+            let s = ((x * 7 + y * 13) % 11) as f64;
+            (
+                T::c(1.0 + 1e-3 * s),
+                [T::c(0.01 * s), T::c(-0.004 * s), T::zero()],
+            )
+        });
+        let include = |x: usize, y: usize, _: usize| !(x + 2 * y).is_multiple_of(5);
+        let f = sim.populations();
+        let fast = check_where(f, 0, DEFAULT_MACH_LIMIT, include).unwrap();
+        let g = *f.grid();
+        let mut slow = HealthReport {
+            min_density: f64::INFINITY,
+            max_density: f64::NEG_INFINITY,
+            max_mach: 0.0,
+        };
+        for r in (0..g.lines()).filter(|&r| g.is_interior_line(r)) {
+            let rep = scan_line_cells(f, r, 0, DEFAULT_MACH_LIMIT, &include).unwrap();
+            slow.min_density = slow.min_density.min(rep.min_density);
+            slow.max_density = slow.max_density.max(rep.max_density);
+            slow.max_mach = slow.max_mach.max(rep.max_mach);
+        }
+        assert_eq!(fast.min_density, slow.min_density);
+        assert_eq!(fast.max_density, slow.max_density);
+        let tol = 8.0 * T::EPSILON_F64 * slow.max_mach;
+        assert!(
+            (fast.max_mach - slow.max_mach).abs() <= tol,
+            "{} vs {}",
+            fast.max_mach,
+            slow.max_mach
+        );
+        // A NaN in an excluded cell is ignored; in an included one it is found, exactly there.
+        sim.populations_mut().set(2, 5, 0, 0, T::c(f64::NAN));
+        assert!(check_where(sim.populations(), 0, DEFAULT_MACH_LIMIT, include).is_ok());
+        sim.populations_mut().set(2, 33, 3, 0, T::c(f64::NAN));
+        let err = check_where(sim.populations(), 0, DEFAULT_MACH_LIMIT, include).unwrap_err();
+        assert_eq!((err.cell, err.issue), ([33, 3, 0], HealthIssue::NotFinite));
+    }
+
+    #[test]
+    fn simd_row_scan_gives_the_cell_by_cell_answer_in_both_precisions() {
+        simd_rows_match_cells::<f64>();
+        simd_rows_match_cells::<f32>();
     }
 
     #[test]
