@@ -22,14 +22,11 @@ fn json_of(out: &Output) -> serde_json::Value {
     serde_json::from_str(last).expect("valid JSON")
 }
 
-/// Taylor-Green in diffusive scaling converges at second order (refdata/
-/// lbm_analytical_and_accuracy.csv); the study must show it for every operator and precision.
-#[test]
-fn taylor_green_study_shows_second_order_in_every_series() {
-    let dir = temp("tg");
+/// `conduit study CASE --quick --json --out DIR`, which must succeed; its report.
+fn quick_study(case: &str, dir: &std::path::Path) -> serde_json::Value {
     let out = conduit(&[
         "study",
-        "taylor-green",
+        case,
         "--quick",
         "--json",
         "--out",
@@ -40,7 +37,15 @@ fn taylor_green_study_shows_second_order_in_every_series() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let v = json_of(&out);
+    json_of(&out)
+}
+
+/// Taylor-Green in diffusive scaling converges at second order (refdata/
+/// lbm_analytical_and_accuracy.csv); the study must show it for every operator and precision.
+#[test]
+fn taylor_green_study_shows_second_order_in_every_series() {
+    let dir = temp("tg");
+    let v = quick_study("taylor-green", &dir);
     assert_eq!(v["case"], "study-taylor-green");
     assert_eq!(v["passed"], true);
     let series = v["details"]["series"].as_array().unwrap();
@@ -73,20 +78,7 @@ fn taylor_green_study_shows_second_order_in_every_series() {
 #[test]
 fn effects_study_zeroes_the_phase_of_each_switched_off_effect() {
     let dir = temp("effects");
-    let out = conduit(&[
-        "study",
-        "effects",
-        "--quick",
-        "--json",
-        "--out",
-        dir.to_str().unwrap(),
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v = json_of(&out);
+    let v = quick_study("effects", &dir);
     let rows = v["details"]["rows"].as_array().unwrap();
     let row = |name: &str| rows.iter().find(|r| r["variant"] == name).unwrap();
     assert_eq!(row("no-collisions")["phases"]["collisions"], 0.0);
@@ -114,20 +106,7 @@ fn effects_study_zeroes_the_phase_of_each_switched_off_effect() {
 #[test]
 fn conduit_study_measures_the_distance_from_the_finest_grid() {
     let dir = temp("conduit");
-    let out = conduit(&[
-        "study",
-        "conduit",
-        "--quick",
-        "--json",
-        "--out",
-        dir.to_str().unwrap(),
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v = json_of(&out);
+    let v = quick_study("conduit", &dir);
     let rows = v["details"]["rows"].as_array().unwrap();
     assert_eq!(rows.len(), 2);
     let coarse = rows.iter().find(|r| r["n"] == 40).unwrap();
