@@ -1,5 +1,5 @@
 //! Cost of the entropic collision on the double shear layer at Re 30000 (the stability case of
-//! `conduit validate shear-layer`): BGK, entropic-selective (threshold 1e-2) and
+//! `conduit validate shear-layer`): BGK, entropic-selective (threshold 1e-2; its SIMD blocks solved lane-batched, and one lane at a time) and
 //! entropic-everywhere (threshold 0), one thread, one step from the same rolled-up state.
 //!
 //! `cargo bench -p benches --bench entropic`. Throughput is in lattice-node updates (Melem/s =
@@ -73,6 +73,17 @@ fn entropic(c: &mut Criterion) {
             "entropic-selective",
             n,
             selective,
+            &state,
+        );
+        let one_lane_at_a_time = Entropic::<f64>::new(tau)
+            .unwrap()
+            .with_lane_batched_solve(false);
+        bench_operator(
+            &pool,
+            &mut group,
+            "entropic-selective-unbatched",
+            n,
+            one_lane_at_a_time,
             &state,
         );
         let everywhere = Entropic::<f64>::new(tau)

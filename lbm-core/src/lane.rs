@@ -54,6 +54,15 @@ pub trait Lane:
     fn abs(self) -> Self {
         self.max(-self)
     }
+    /// Lane-wise natural logarithm: within a few ulp of `f64::ln` for positive finite inputs
+    /// (subnormals included), -inf at 0, NaN below 0 or at NaN, +inf at +inf.
+    fn ln(self) -> Self;
+    /// Lane-wise `ln(1 + x)`, accurate also where x is small next to 1.
+    fn ln_1p(self) -> Self;
+    /// Lane-wise choice: `if_true` where `self < rhs`, `if_false` elsewhere (NaN compares false).
+    fn lt_select(self, rhs: Self, if_true: Self, if_false: Self) -> Self;
+    /// Bit i set where lane i of `self` is below lane i of `rhs` (NaN compares false).
+    fn lt_mask(self, rhs: Self) -> u64;
 }
 
 macro_rules! scalar_lane {
@@ -92,6 +101,22 @@ macro_rules! scalar_lane {
             fn sqrt(self) -> Self {
                 <$t>::sqrt(self)
             }
+            #[inline(always)]
+            fn ln(self) -> Self {
+                <$t>::ln(self)
+            }
+            #[inline(always)]
+            fn ln_1p(self) -> Self {
+                <$t>::ln_1p(self)
+            }
+            #[inline(always)]
+            fn lt_select(self, rhs: Self, if_true: Self, if_false: Self) -> Self {
+                if self < rhs { if_true } else { if_false }
+            }
+            #[inline(always)]
+            fn lt_mask(self, rhs: Self) -> u64 {
+                u64::from(self < rhs)
+            }
         }
     };
 }
@@ -99,7 +124,7 @@ scalar_lane!(f32);
 scalar_lane!(f64);
 
 macro_rules! simd_lane {
-    ($name:ident, $t:ty, $vec:ident, $doc:literal) => {
+    ($name:ident, $t:ty, $vec:ident, $log:ident, $doc:literal) => {
         #[doc = $doc]
         #[derive(Clone, Copy, Debug)]
         pub struct $name<S: Simd>(pub S::$vec);
@@ -142,6 +167,35 @@ macro_rules! simd_lane {
             #[inline(always)]
             fn sqrt(self) -> Self {
                 Self(fearless_simd::SimdFloat::sqrt(self.0))
+            }
+            #[inline(always)]
+            fn ln(self) -> Self {
+                Self(crate::lane_math::$log::<S>(self.0))
+            }
+            #[inline(always)]
+            fn ln_1p(self) -> Self {
+                // Goldberg's correction: u = 1 + x rounds, (u - 1) - x is that rounding, and
+                // ln(1 + x) = ln(u) - ((u - 1) - x) / u to first order.
+                let token = self.token();
+                let x = self;
+                let u = x + 1.0;
+                // Where u rounds to 1 the correction is all of the result: it needs a true quotient.
+                let correction = ((u - 1.0) - x) / u;
+                let infinity = Self::splat(token, <$t>::INFINITY);
+                let zero = Self::splat(token, 0.0);
+                // At u = 0 or u = inf the correction is 0 / 0 or inf / inf: ln(u) alone is right.
+                let correction = correction.abs().lt_select(infinity, correction, zero);
+                u.ln() - correction
+            }
+            #[inline(always)]
+            fn lt_select(self, rhs: Self, if_true: Self, if_false: Self) -> Self {
+                use fearless_simd::{Select, SimdBase};
+                Self(self.0.simd_lt(rhs.0).select(if_true.0, if_false.0))
+            }
+            #[inline(always)]
+            fn lt_mask(self, rhs: Self) -> u64 {
+                use fearless_simd::{SimdBase, SimdMask};
+                self.0.simd_lt(rhs.0).to_bitmask()
             }
         }
 
@@ -226,12 +280,14 @@ simd_lane!(
     SimdF64,
     f64,
     f64s,
+    ln_f64,
     "Native-width SIMD vector of `f64` for instruction set `S` (8 lanes on AVX-512, 4 on AVX2)."
 );
 simd_lane!(
     SimdF32,
     f32,
     f32s,
+    ln_f32,
     "Native-width SIMD vector of `f32` for instruction set `S` (16 lanes on AVX-512, 8 on AVX2)."
 );
 

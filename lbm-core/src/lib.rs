@@ -35,6 +35,7 @@ pub mod grid;
 pub mod halo;
 pub mod health;
 pub mod lane;
+mod lane_math;
 pub mod lattice;
 pub mod moments;
 pub mod populations;

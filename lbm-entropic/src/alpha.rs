@@ -3,9 +3,16 @@
 //! Along the line f + alpha delta, delta = f^eq - f, H is convex, equal to H(f) at alpha = 0 and
 //! (for an equilibrium of lower entropy) below it at alpha = 1; the other crossing lies in
 //! (1, alpha_max], alpha_max = min over delta_i < 0 of -f_i / delta_i, where a population would
-//! reach zero. The solve brackets that root, narrows the bracket by bisection, then finishes with
-//! Newton-Raphson, any step leaving the bracket replaced by bisection. Every outcome keeps the
-//! post-collision populations positive; the ones that are not a converged root say so.
+//! reach zero. The solve starts from the root of the series of H along the line in alpha (its
+//! terms are moments of x_i = delta_i / f_i, no logarithm), which near equilibrium is certified by
+//! the series' remainder bound and returned without evaluating H on the line. Otherwise H is
+//! evaluated there: from the right of the root Newton-Raphson converges monotonically; from the
+//! left one probe at the tangent's root brackets it (H convex); failing that, the bracket is
+//! widened towards the positivity limit and narrowed by bisection. Newton-Raphson finishes inside
+//! the bracket, any step leaving it replaced by bisection. Every outcome keeps the post-collision
+//! populations positive; the ones that are not a converged root say so.
+
+use lbm_core::{Lane, Real};
 
 /// Tolerances and iteration limits of the alpha solve.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -56,7 +63,8 @@ pub enum AlphaStatus {
 pub struct AlphaOutcome {
     /// Over-relaxation parameter (2 is BGK).
     pub alpha: f64,
-    /// Bisection plus Newton iterations spent.
+    /// Evaluations of H along the line (bracketing, bisection and Newton); 0 where the series
+    /// certified the root.
     pub iterations: u32,
     /// Whether it is a converged root or which fallback gave it.
     pub status: AlphaStatus,
@@ -150,28 +158,53 @@ impl AlphaSolver {
         let mut lo = 1.0;
         let mut iterations = 0;
         let ceiling = limit.min(1e6);
-        // Start from the root of the cubic truncation b + alpha A2 - alpha^2 A3 = 0 of g / alpha
-        // (A2 = sum f x^2 / 2, A3 = sum f x^3 / 6), accurate to O(x^2) near equilibrium, so that
-        // Newton needs two or three steps; when it lies on the far side of the root (g < 0) the
-        // bracket is widened to the right as below.
-        let (mut a2, mut a3) = (0.0, 0.0);
+        let mut moments = [0.0; SERIES_TERMS];
         for (&fi, &di) in f.iter().zip(delta.iter()) {
             let x = di / fi;
-            a2 += 0.5 * di * x;
-            a3 += di * x * x / 6.0;
+            let mut power = di * x;
+            for m in moments.iter_mut() {
+                *m += power;
+                power *= x;
+            }
         }
-        let quadratic = if a3.abs() > 1e-12 * a2 {
-            let disc = a2 * a2 + 4.0 * a3 * b;
-            (disc >= 0.0).then(|| (a2 - disc.sqrt()) / (2.0 * a3))
-        } else {
-            Some(-b / a2)
-        };
-        let start = quadratic
-            .filter(|a| a.is_finite() && *a > 1.0)
-            .unwrap_or(2.0)
-            .min(ceiling);
-        let mut hi = start;
-        let newton_from_right = line.change(hi) >= 0.0;
+        // The series' constant term is g'(0) = b + sum_i delta_i: the mass defect of f^eq is
+        // round-off, but times a large alpha it is not below the tolerance.
+        let slope_at_0 = b + delta.iter().sum::<f64>();
+        let mut hi = series_start(slope_at_0, &moments, ceiling);
+        let x_max = f
+            .iter()
+            .zip(delta.iter())
+            .map(|(&fi, &di)| (di / fi).abs())
+            .fold(0.0, f64::max);
+        if series_bound(slope_at_0, &moments, hi, x_max) <= h_tol {
+            return root_found(hi, 0, bgk);
+        }
+        let at_start = line.change_and_slope(hi);
+        let mut newton_from_right = at_start.0 >= 0.0;
+        let mut first = at_start;
+        let mut right_lo = 0.0;
+        if !newton_from_right {
+            // The start's evaluation counts: every evaluation of g is an iteration.
+            iterations += 1;
+            lo = hi;
+            match LeftStart::new(self, hi, at_start.0, at_start.1, ceiling, bgk, h_tol) {
+                LeftStart::Done(outcome) => return outcome,
+                LeftStart::Probe(probe) => {
+                    let at_probe = line.change_and_slope(probe);
+                    if LeftStart::brackets(at_probe.0, h_tol) {
+                        right_lo = hi;
+                        hi = probe;
+                        first = at_probe;
+                        newton_from_right = true;
+                    } else {
+                        iterations += 1;
+                        lo = probe;
+                        hi = probe;
+                    }
+                }
+                LeftStart::Widen => {}
+            }
+        }
         if !newton_from_right {
             loop {
                 lo = hi;
@@ -208,59 +241,250 @@ impl AlphaSolver {
             }
         }
         // From the right, any point of (0, root) has g < 0 (g convex, g(0) = 0, g'(0) = b < 0), so
-        // 0 is a valid left end; a root at or below 1 means H(f^eq) >= H(f) (no descent).
-        if newton_from_right {
-            lo = 0.0;
+        // 0 is a valid left end unless a probe found a tighter one.
+        let mut newton = if newton_from_right {
+            Newton::new(right_lo, hi, hi, iterations, bgk, h_tol)
+        } else {
+            Newton::new(lo, hi, lo, iterations, bgk, h_tol)
+        };
+        // From the right the first Newton point is the start or the probe, whose g and g' are
+        // known.
+        let mut known = newton_from_right.then_some(first);
+        loop {
+            if let Some(outcome) = newton.exhausted(self) {
+                return outcome;
+            }
+            let (value, slope) = known
+                .take()
+                .unwrap_or_else(|| line.change_and_slope(newton.alpha));
+            if let Some(outcome) = newton.step(self, value, slope) {
+                return outcome;
+            }
         }
-        let no_descent = |_root: f64, iterations| AlphaOutcome {
+    }
+}
+
+/// Moments sum_i f_i x_i^k, k = 2 ..= SERIES_TERMS + 1, of the start's series.
+pub(crate) const SERIES_TERMS: usize = 7;
+
+/// Start of the Newton iteration on g: the root of the series of g / alpha in alpha,
+///
+/// g / alpha = b + sum_{k >= 2} (-1)^k alpha^(k-1) M_k / (k (k-1)),  M_k = sum_i f_i x_i^k,
+///
+/// ((1 + y) ln(1 + y) = y + sum_{k >= 2} (-1)^k y^k / (k (k-1)); b = g'(0) = sum_i delta_i
+/// (ln(f_i / w_i) + 1), the mass defect sum_i delta_i = sum_i f_i x_i being round-off), truncated
+/// after M_8 (`moments[k - 2]` = M_k). Three Newton steps on the truncation start from the root of
+/// its first two terms' quadratic (the cubic truncation of g); the truncation error is
+/// O((alpha x)^9), so near equilibrium the first evaluation of g already meets the tolerance. The
+/// quadratic's root where a Newton step leaves (1, inf); 2 where that root is not real or not
+/// above 1; at most `ceiling`. Lane-wise, so that the scalar and the batched solves share it.
+/// Where the start lies left of g's root (g < 0) the caller probes further ([`LeftStart`]).
+#[inline(always)]
+pub(crate) fn series_start<V: Lane>(b: V, moments: &[V; SERIES_TERMS], ceiling: V) -> V {
+    let token = b.token();
+    let k = |x: f64| V::splat(token, V::Scalar::c(x));
+    let (zero, one, two, infinity) = (k(0.0), k(1.0), k(2.0), k(f64::INFINITY));
+    /// 1 where 1 < x < inf (NaN fails both), 0 elsewhere.
+    #[inline(always)]
+    fn above_one<V: Lane>(x: V, zero: V, one: V, infinity: V) -> V {
+        one.lt_select(x, x.lt_select(infinity, one, zero), zero)
+    }
+    let a2 = moments[0] * V::Scalar::c(0.5);
+    let a3 = moments[1] * V::Scalar::c(1.0 / 6.0);
+    let disc = a2 * a2 + a3 * b * V::Scalar::c(4.0);
+    let root = (a2 - disc.max(zero).sqrt()) / (a3 * V::Scalar::c(2.0));
+    // A negligible cubic term leaves the linear root; a negative discriminant, no root.
+    let quadratic = (a2 * V::Scalar::c(1e-12)).lt_select(a3.abs(), root, -b / a2);
+    let quadratic = disc.lt_select(zero, k(f64::NAN), quadratic);
+    let cubic_ok = above_one(quadratic, zero, one, infinity);
+    let cubic = cubic_ok.lt_select(one, two, quadratic);
+    let mut alpha = cubic;
+    let mut stayed = one;
+    for _ in 0..3 {
+        let (p, dp) = truncated_series(b, moments, alpha);
+        alpha -= p / dp;
+        stayed = stayed.min(above_one(alpha, zero, one, infinity));
+    }
+    let start = stayed.lt_select(one, cubic, alpha);
+    cubic_ok.lt_select(one, two, start).min(ceiling)
+}
+
+/// P(alpha) = b + sum_{k=2..=8} c_k alpha^(k-1), the truncated series of g / alpha, and P'(alpha);
+/// c_k = (-1)^k M_k / (k (k - 1)).
+#[inline(always)]
+fn truncated_series<V: Lane>(b: V, moments: &[V; SERIES_TERMS], alpha: V) -> (V, V) {
+    const SERIES: [f64; SERIES_TERMS] = [
+        1.0 / 2.0,
+        -1.0 / 6.0,
+        1.0 / 12.0,
+        -1.0 / 20.0,
+        1.0 / 30.0,
+        -1.0 / 42.0,
+        1.0 / 56.0,
+    ];
+    let zero = V::splat(b.token(), V::Scalar::c(0.0));
+    // value = sum_j c_(j+2) alpha^j: P = b + alpha value, P' = value + alpha value'.
+    let (mut value, mut slope) = (zero, zero);
+    for j in (0..SERIES_TERMS).rev() {
+        slope = slope * alpha + value;
+        value = value * alpha + moments[j] * V::Scalar::c(SERIES[j]);
+    }
+    (b + alpha * value, value + alpha * slope)
+}
+
+/// A bound on |g(alpha)| from the series alone: alpha (|P(alpha)| + R), with the truncation's
+/// remainder R = sum_i f_i sum_{k >= 9} |alpha x_i|^k / (k (k - 1)) <= y alpha^8 M_8 / (72 (1 - y)),
+/// y = alpha max_i |x_i| (each |alpha x_i|^9 <= y (alpha x_i)^8); infinite unless y < 1/2. Where it
+/// is within the tolerance on g, the series' root is g's root to that tolerance and no logarithm
+/// of the line is needed.
+#[inline(always)]
+pub(crate) fn series_bound<V: Lane>(b: V, moments: &[V; SERIES_TERMS], alpha: V, x_max: V) -> V {
+    let token = b.token();
+    let (one, half) = (
+        V::splat(token, V::Scalar::c(1.0)),
+        V::splat(token, V::Scalar::c(0.5)),
+    );
+    let (p, _) = truncated_series(b, moments, alpha);
+    let y = alpha * x_max;
+    let alpha2 = alpha * alpha;
+    let alpha4 = alpha2 * alpha2;
+    let remainder =
+        y * alpha4 * alpha4 * moments[SERIES_TERMS - 1] / ((one - y) * V::Scalar::c(72.0));
+    let bound = alpha * (p.abs() + remainder);
+    y.lt_select(half, bound, V::splat(token, V::Scalar::c(f64::INFINITY)))
+}
+
+/// A root of g within tolerance: converged, unless at or below 1, which means H(f^eq) >= H(f)
+/// (no descent) and gives `bgk`.
+pub(crate) fn root_found(root: f64, iterations: u32, bgk: f64) -> AlphaOutcome {
+    if root <= 1.0 {
+        AlphaOutcome {
             alpha: bgk,
             iterations,
             status: AlphaStatus::NoDescent,
-        };
-        let mut alpha = if newton_from_right { hi } else { lo };
-        while iterations < self.max_iterations {
-            iterations += 1;
-            let (value, slope) = line.change_and_slope(alpha);
-            if value.abs() <= h_tol {
-                if alpha <= 1.0 {
-                    return no_descent(alpha, iterations);
-                }
-                return AlphaOutcome {
-                    alpha,
-                    iterations,
-                    status: AlphaStatus::Converged,
-                };
-            }
-            if value < 0.0 {
-                lo = alpha;
-            } else {
-                hi = alpha;
-            }
-            let newton = alpha - value / slope;
-            let next = if newton > lo && newton < hi {
-                newton
-            } else {
-                0.5 * (lo + hi)
-            };
-            // Newton converges quadratically: a step below the tolerance leaves an error of its
-            // square, so the new point is accepted without another evaluation.
-            // (Unless the slope is so small that a tiny step still leaves a visible H error.)
-            if (next - alpha).abs() <= self.alpha_tolerance * alpha && value.abs() <= 1e4 * h_tol {
-                if next <= 1.0 {
-                    return no_descent(next, iterations);
-                }
-                return AlphaOutcome {
-                    alpha: next,
-                    iterations,
-                    status: AlphaStatus::Converged,
-                };
-            }
-            alpha = next;
         }
+    } else {
         AlphaOutcome {
-            alpha: lo,
+            alpha: root,
             iterations,
-            status: AlphaStatus::Unconverged,
+            status: AlphaStatus::Converged,
         }
+    }
+}
+
+/// Where the start lies left of the root (g < 0), what its evaluation (the first iteration)
+/// settles.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum LeftStart {
+    /// Within tolerance already (the start or its Newton point).
+    Done(AlphaOutcome),
+    /// g rises there: by convexity the tangent's root lies at or right of the root; evaluate g at
+    /// it, which brackets the root unless round-off or the ceiling say otherwise.
+    Probe(f64),
+    /// g falls there: the bracket is to be widened step by step.
+    Widen,
+}
+
+impl LeftStart {
+    /// From g and g' at the start, with Newton's tolerances.
+    pub fn new(
+        solver: &AlphaSolver,
+        start: f64,
+        value: f64,
+        slope: f64,
+        ceiling: f64,
+        bgk: f64,
+        h_tol: f64,
+    ) -> Self {
+        if value.abs() <= h_tol {
+            return Self::Done(root_found(start, 1, bgk));
+        }
+        let probe = (start - value / slope).min(ceiling);
+        // Only where g rises and the tangent leads right (a NaN fails both).
+        let leads_right = slope > 0.0 && probe > start;
+        if !leads_right {
+            return Self::Widen;
+        }
+        // As in Newton: a step below the tolerance leaves an error of its square.
+        if probe - start <= solver.alpha_tolerance * start && value.abs() <= 1e4 * h_tol {
+            return Self::Done(root_found(probe, 1, bgk));
+        }
+        Self::Probe(probe)
+    }
+
+    /// Whether g at the probe closes the bracket [start, probe] (g within tolerance of >= 0).
+    pub fn brackets(value_at_probe: f64, h_tol: f64) -> bool {
+        value_at_probe >= -h_tol
+    }
+}
+
+/// The safeguarded Newton-Raphson iteration on g inside the bracket [lo, hi], g(lo) < 0 <= g(hi),
+/// one evaluation of g and g' per [`Newton::step`]; shared by the scalar and the lane-batched
+/// solves, so that both take the same decisions.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Newton {
+    lo: f64,
+    hi: f64,
+    /// Where g and g' are to be evaluated next.
+    pub alpha: f64,
+    iterations: u32,
+    bgk: f64,
+    h_tol: f64,
+}
+
+impl Newton {
+    /// Inside the bracket [lo, hi], first evaluated at `alpha`, with `iterations` already spent;
+    /// `bgk` is the fallback for no descent, `h_tol` the tolerance on g.
+    pub fn new(lo: f64, hi: f64, alpha: f64, iterations: u32, bgk: f64, h_tol: f64) -> Self {
+        Self {
+            lo,
+            hi,
+            alpha,
+            iterations,
+            bgk,
+            h_tol,
+        }
+    }
+
+    /// The iteration limit is reached: the left end, where H has not grown.
+    pub fn exhausted(&self, solver: &AlphaSolver) -> Option<AlphaOutcome> {
+        (self.iterations >= solver.max_iterations).then_some(AlphaOutcome {
+            alpha: self.lo,
+            iterations: self.iterations,
+            status: AlphaStatus::Unconverged,
+        })
+    }
+
+    /// One iteration from g and g' at `self.alpha`: the outcome once converged, else moves
+    /// `self.alpha` to the Newton point, or to the bracket's midpoint if that leaves the bracket.
+    pub fn step(&mut self, solver: &AlphaSolver, value: f64, slope: f64) -> Option<AlphaOutcome> {
+        self.iterations += 1;
+        let alpha = self.alpha;
+        // A root at or below 1 means H(f^eq) >= H(f) (no descent).
+        let bgk = self.bgk;
+        let done = |root: f64, iterations| Some(root_found(root, iterations, bgk));
+        if value.abs() <= self.h_tol {
+            return done(alpha, self.iterations);
+        }
+        if value < 0.0 {
+            self.lo = alpha;
+        } else {
+            self.hi = alpha;
+        }
+        let newton = alpha - value / slope;
+        let next = if newton > self.lo && newton < self.hi {
+            newton
+        } else {
+            0.5 * (self.lo + self.hi)
+        };
+        // Newton converges quadratically: a step below the tolerance leaves an error of its
+        // square, so the new point is accepted without another evaluation.
+        // (Unless the slope is so small that a tiny step still leaves a visible H error.)
+        if (next - alpha).abs() <= solver.alpha_tolerance * alpha && value.abs() <= 1e4 * self.h_tol
+        {
+            return done(next, self.iterations);
+        }
+        self.alpha = next;
+        None
     }
 }

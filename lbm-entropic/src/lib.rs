@@ -6,8 +6,11 @@
 //! [`lbm_core::Collision`] that plugs into the core kernel like BGK. It solves only at nodes far
 //! from equilibrium (max_i |f^eq_i - f_i| / f_i above a threshold, 1e-2 by default) and takes
 //! alpha = 2, i.e. BGK, elsewhere; the SIMD kernel tests the threshold over a block of lanes and
-//! solves only the lanes that need it. Statistics of every solve (nodes, iterations, fallbacks,
-//! alpha range) are kept without locks and do not depend on the thread count.
+//! solves only the lanes that need it, all of them at once (the logarithms over lanes). Newton
+//! starts from the root of the series of H along the line; near equilibrium that root is certified
+//! by the series' remainder bound and no logarithm of the line is needed. Statistics of every solve
+//! (nodes, iterations, fallbacks, alpha range) are kept without locks and do not depend on the
+//! thread count.
 //!
 //! A strongly perturbed node gets an alpha that keeps its entropy, and the collision keeps it
 //! positive:
@@ -29,6 +32,7 @@
 //! ```
 
 pub mod alpha;
+mod batch;
 pub mod equilibrium;
 pub mod h_function;
 pub mod kbc;

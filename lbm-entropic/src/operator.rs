@@ -8,14 +8,12 @@ use lbm_core::moments::{c_dot, collision_moments};
 use lbm_core::{Collision, Lane, Lattice, LbmError, Real};
 
 use crate::alpha::{AlphaSolver, AlphaStatus};
+use crate::batch::{MAX_LANES, solve_lanes};
 use crate::equilibrium::{EquilibriumForm, Polynomial};
 use crate::stats::{BlockStats, EntropicStats, SharedStats};
 
 /// Default selectivity: nodes with max_i |f^eq_i - f_i| / f_i below 1e-2 take alpha = 2.
 pub const DEFAULT_THRESHOLD: f64 = 1e-2;
-
-/// Largest SIMD width the operator gathers lanes for (f32 on AVX-512).
-const MAX_LANES: usize = 16;
 
 /// Errors in the entropic operator's parameters.
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -58,6 +56,7 @@ pub struct Entropic<T: Real, E: EquilibriumForm = Polynomial> {
     beta: T,
     threshold: T,
     solver: AlphaSolver,
+    batched: bool,
     stats: SharedStats,
     _e: PhantomData<E>,
 }
@@ -70,6 +69,7 @@ impl<T: Real, E: EquilibriumForm> Clone for Entropic<T, E> {
             beta: self.beta,
             threshold: self.threshold,
             solver: self.solver,
+            batched: self.batched,
             stats: SharedStats::new(),
             _e: PhantomData,
         }
@@ -97,6 +97,7 @@ impl<T: Real, E: EquilibriumForm> Entropic<T, E> {
             beta: T::c(0.5 / tau),
             threshold: T::c(DEFAULT_THRESHOLD),
             solver: AlphaSolver::default(),
+            batched: true,
             stats: SharedStats::new(),
             _e: PhantomData,
         })
@@ -114,6 +115,13 @@ impl<T: Real, E: EquilibriumForm> Entropic<T, E> {
     /// Replaces the alpha solver's tolerances.
     pub fn with_solver(mut self, solver: AlphaSolver) -> Self {
         self.solver = solver;
+        self
+    }
+
+    /// Whether a SIMD block's f64 lanes are solved together, their logarithms over lanes (the
+    /// default), or one lane at a time with the scalar solver (to measure or check the batch).
+    pub fn with_lane_batched_solve(mut self, batched: bool) -> Self {
+        self.batched = batched;
         self
     }
 
@@ -141,33 +149,56 @@ impl<T: Real, E: EquilibriumForm> Entropic<T, E> {
     #[inline(always)]
     fn alphas<L: Lattice, V: Lane<Scalar = T>>(&self, f: &L::Pops<V>, feq: &L::Pops<V>) -> V {
         let token = f[0].token();
-        let mut deviation = V::splat(token, T::zero());
+        // max_i |f^eq_i - f_i| / f_i >= threshold, tested as max_i (|f^eq_i - f_i| - threshold
+        // f_i) >= 0: no division, the slowest vector instruction, on every node; a non-positive
+        // f_i makes its term non-negative, so such a node goes to the solver, which reports it.
+        let threshold = self.threshold;
+        let excess_at = |i: usize| (feq[i] - f[i]).abs() - f[i] * threshold;
+        // Starting from direction 0, not -inf: a NaN or infinite population makes rho or u NaN
+        // and with them every term, and max of NaNs is NaN whatever max does with one NaN.
+        let mut excess = excess_at(0);
         L::for_each_direction(
             #[inline(always)]
-            |i| deviation = deviation.max(((feq[i] - f[i]) / f[i]).abs()),
+            |i| excess = excess.max(excess_at(i)),
         );
         let two = T::c(2.0);
-        let needs = |lane: usize| {
-            let d = deviation.lane(lane);
-            // A NaN deviation is sent to the solver, whose positivity check reports it.
-            d >= self.threshold || d.is_nan()
+        // Near equilibrium where the excess is negative (a NaN compares false: solver).
+        let near = excess.lt_mask(V::splat(token, T::zero()));
+        let all = if V::LANES >= 64 {
+            u64::MAX
+        } else {
+            (1u64 << V::LANES) - 1
         };
-        if !(0..V::LANES).any(needs) {
+        let far = !near & all;
+        if far == 0 {
             return V::splat(token, two);
         }
+        let mut needs = [false; MAX_LANES];
+        for (lane, need) in needs.iter_mut().enumerate().take(V::LANES) {
+            *need = far & (1 << lane) != 0;
+        }
+        // The logarithms of a SIMD block's f64 lanes run over lanes; f32 lanes, scalar cells and
+        // the unusual lanes the batch leaves are solved one by one, in f64.
+        let batched = if self.batched && V::LANES > 1 && T::EPSILON_F64 < 1e-10 {
+            solve_lanes::<L, V>(&self.solver, f, feq, &needs)
+        } else {
+            [None; MAX_LANES]
+        };
         let mut alpha = [two; MAX_LANES];
         let mut block = BlockStats::new();
         let mut node = [0.0f64; 27];
         let mut node_eq = [0.0f64; 27];
         for (lane, slot) in alpha.iter_mut().enumerate().take(V::LANES) {
-            if !needs(lane) {
+            if !needs[lane] {
                 continue;
             }
-            for i in 0..L::Q {
-                node[i] = f[i].lane(lane).f64();
-                node_eq[i] = feq[i].lane(lane).f64();
-            }
-            let outcome = self.solver.solve(&node[..L::Q], &node_eq[..L::Q], L::W);
+            let outcome = batched[lane].unwrap_or_else(|| {
+                for i in 0..L::Q {
+                    node[i] = f[i].lane(lane).f64();
+                    node_eq[i] = feq[i].lane(lane).f64();
+                }
+                self.solver.solve(&node[..L::Q], &node_eq[..L::Q], L::W)
+            });
             block.record(outcome.alpha, outcome.iterations, outcome.status);
             *slot = if outcome.status == AlphaStatus::NonPositive {
                 // Positivity rule (Brownlee, Gorban & Levesley 2007, Phys. Rev. E 75:036711):

@@ -13,7 +13,8 @@ use crate::alpha::AlphaStatus;
 pub struct EntropicStats {
     /// Nodes at which alpha was solved (the others were below the threshold: alpha = 2).
     pub solved: u64,
-    /// Bisection plus Newton iterations over all solved nodes.
+    /// Evaluations of H along the line over all solved nodes (0 for a node whose root the series
+    /// certified).
     pub iterations: u64,
     /// Most iterations at one node.
     pub max_iterations: u64,

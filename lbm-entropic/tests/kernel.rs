@@ -8,13 +8,19 @@ use lbm_entropic::{Entropic, EntropicStats};
 /// A double shear layer (kappa 80, delta 0.05, u0 0.04) on 64^2 at nu ~ 3e-5: sharp enough that
 /// part of the grid passes the 1e-2 threshold.
 fn run(kernel: Kernel, threads: usize) -> (Vec<f64>, EntropicStats) {
+    run_with(kernel, threads, true)
+}
+
+fn run_with(kernel: Kernel, threads: usize, batched: bool) -> (Vec<f64>, EntropicStats) {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
         .unwrap();
     pool.install(|| {
         let n = 64;
-        let op = Entropic::<f64>::new(0.5001).unwrap();
+        let op = Entropic::<f64>::new(0.5001)
+            .unwrap()
+            .with_lane_batched_solve(batched);
         let mut sim =
             Simulation::<D2Q9, f64, _>::new(Grid::new_2d(n, n).unwrap(), op).with_kernel(kernel);
         let l = n as f64;
@@ -57,4 +63,28 @@ fn threads_do_not_change_the_result() {
     let (b, sb) = run(Kernel::Simd, 2);
     assert!(a == b, "populations differ between 1 and 2 threads");
     assert_eq!(sa, sb);
+}
+
+#[test]
+fn lane_batched_and_one_lane_at_a_time_solves_agree() {
+    // The batch takes the scalar solver's decisions with logarithms over lanes: the same nodes
+    // are solved, the same fallbacks taken, and alpha differs only at round-off (the Newton
+    // tolerance leaves ~1e-14 in alpha).
+    let (a, sa) = run_with(Kernel::Simd, 1, false);
+    let (b, sb) = run_with(Kernel::Simd, 1, true);
+    assert!(
+        sa.solved > 0 && sa.iterations > 0,
+        "the case must exercise the solve: {sa:?}"
+    );
+    assert_eq!(sa.solved, sb.solved);
+    assert_eq!(sa.failed(), sb.failed());
+    assert!(
+        (sa.alpha_min - sb.alpha_min).abs() < 1e-9 && (sa.alpha_max - sb.alpha_max).abs() < 1e-9
+    );
+    let worst = a
+        .iter()
+        .zip(&b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-12, "max difference {worst}");
 }

@@ -93,6 +93,32 @@ proptest! {
     }
 
     #[test]
+    fn series_certified_roots_meet_the_entropy_tolerance(
+        rho in 0.5f64..2.0, ux in -0.2f64..0.2, uy in -0.2f64..0.2, eps in 1e-4f64..0.05,
+        r in proptest::collection::vec(-1.0f64..1.0, 9),
+    ) {
+        // Near equilibrium the root of the truncated series of H along the line is accepted
+        // without a logarithm of the line when its remainder bound is within the tolerance; the
+        // exact H change there must meet that tolerance (1e-15 of the mass, plus the round-off of
+        // evaluating it).
+        let f = state(rho, ux, uy, eps, &r);
+        let (rho0, j0) = density_momentum::<D2Q9, f64>(&f);
+        let u = [j0[0] / rho0, j0[1] / rho0, 0.0];
+        let feq = Polynomial::equilibrium::<D2Q9, f64>(rho0, &u);
+        let out = AlphaSolver::default().solve(&f, &feq, D2Q9::W);
+        if out.status == AlphaStatus::Converged && out.alpha * eps < 1e-2 {
+            // Far inside the series' reach (alpha |x_i| ~ alpha eps small; a root far beyond 2,
+            // where H(f^eq) is nearly H(f), is not): certified without evaluating H.
+            prop_assert!(out.iterations == 0, "{out:?} at eps {eps}");
+        }
+        if out.status == AlphaStatus::Converged && out.iterations == 0 {
+            let delta: Vec<f64> = feq.iter().zip(&f).map(|(e, a)| e - a).collect();
+            let change = entropy_change(&f, &delta, D2Q9::W, out.alpha);
+            prop_assert!(change.abs() <= 2e-15 * rho0, "H change {change} at {out:?}");
+        }
+    }
+
+    #[test]
     fn below_threshold_it_is_bgk(
         rho in 0.5f64..2.0, ux in -0.2f64..0.2, uy in -0.2f64..0.2, eps in 0.0f64..0.5,
         r in proptest::collection::vec(-1.0f64..1.0, 9), tau in 0.5001f64..2.0,
