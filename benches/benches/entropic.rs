@@ -1,10 +1,11 @@
 //! Cost of the entropic collision on the double shear layer at Re 30000 (the stability case of
-//! `conduit validate shear-layer`): BGK, entropic-selective (threshold 1e-2; its SIMD blocks solved lane-batched, and one lane at a time) and
-//! entropic-everywhere (threshold 0), one thread, one step from the same rolled-up state.
+//! `conduit validate shear-layer`): BGK, entropic-selective (threshold 1e-2), the same with each
+//! SIMD block's lanes solved one at a time instead of together, and entropic-everywhere
+//! (threshold 0); one thread, one step from the same rolled-up state.
 //!
 //! `cargo bench -p benches --bench entropic`. Throughput is in lattice-node updates (Melem/s =
 //! MLUPS); ns per node = 1000 / MLUPS. BGK diverges on this case after ~1000 steps at N = 64, so
-//! every sample starts from a copy of the state after 300 entropic steps.
+//! every sample starts from a copy of the state after 300 entropic steps (1200 at N = 256).
 
 use conduit_app::validate::shear_layer::ShearLayer;
 use criterion::{BatchSize, BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
