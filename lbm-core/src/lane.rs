@@ -54,8 +54,8 @@ pub trait Lane:
     fn abs(self) -> Self {
         self.max(-self)
     }
-    /// Lane-wise natural logarithm: within a few ulp of `f64::ln` for positive finite inputs
-    /// (subnormals included), -inf at 0, NaN below 0 or at NaN, +inf at +inf.
+    /// Lane-wise natural logarithm: within 2 ulp of libm in f64 (3 in f32) for positive finite
+    /// inputs (subnormals included), -inf at 0, NaN below 0 or at NaN, +inf at +inf.
     fn ln(self) -> Self;
     /// Lane-wise `ln(1 + x)`, accurate also where x is small next to 1.
     fn ln_1p(self) -> Self;

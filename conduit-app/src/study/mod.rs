@@ -363,7 +363,6 @@ pub fn execute(a: &StudyArgs, json: bool) -> Result<Report> {
     );
     let distinct = |f: fn(&Row) -> &str| {
         let mut v: Vec<&str> = rows.iter().map(f).collect();
-        v.dedup();
         v.sort_unstable();
         v.dedup();
         v.join(",")
