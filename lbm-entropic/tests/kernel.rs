@@ -43,17 +43,21 @@ fn run_with(kernel: Kernel, threads: usize, batched: bool) -> (Vec<f64>, Entropi
     })
 }
 
+/// Largest absolute difference between two population arrays.
+fn max_difference(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}
+
 #[test]
 fn simd_and_scalar_paths_agree() {
     let (a, sa) = run(Kernel::Scalar, 1);
     let (b, sb) = run(Kernel::Simd, 1);
     assert!(sa.solved > 0, "the case must exercise the solve");
     assert_eq!(sa.solved, sb.solved);
-    let worst = a
-        .iter()
-        .zip(&b)
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0, f64::max);
+    let worst = max_difference(&a, &b);
     assert!(worst < 1e-12, "max difference {worst}");
 }
 
@@ -81,10 +85,6 @@ fn lane_batched_and_one_lane_at_a_time_solves_agree() {
     assert!(
         (sa.alpha_min - sb.alpha_min).abs() < 1e-9 && (sa.alpha_max - sb.alpha_max).abs() < 1e-9
     );
-    let worst = a
-        .iter()
-        .zip(&b)
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0, f64::max);
+    let worst = max_difference(&a, &b);
     assert!(worst < 1e-12, "max difference {worst}");
 }
