@@ -76,7 +76,12 @@ impl Profile {
 
     /// Normal velocity at coordinate `s` of a side of height `height`, at time step `time`.
     pub fn velocity(&self, s: f64, height: f64, time: u64) -> f64 {
-        self.peak * self.ramp(time) * self.shape.at(s, height)
+        self.scale(time) * self.shape.at(s, height)
+    }
+
+    /// The factor of the shape at time step `time`: the peak, ramped.
+    pub fn scale(&self, time: u64) -> f64 {
+        self.peak * self.ramp(time)
     }
 }
 

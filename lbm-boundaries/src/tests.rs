@@ -255,3 +255,73 @@ fn poiseuille_through(outlet: Side<f64>) {
     let inlet = sim.macroscopic(0, ny / 2, 0).1[0];
     assert!((inlet / profile.velocity(ny as f64 / 2.0 + 0.5, h, 0) - 1.0).abs() < 2e-2);
 }
+
+/// Every value of `f`, halo and padding included, from a linear congruential sequence.
+fn noisy_everywhere<T: lbm_core::Real>(f: &mut Populations<D2Q9, T>, seed: u64) {
+    let mut state = seed | 1;
+    for v in f.data_mut() {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        *v = T::c(0.05 + 0.1 * ((state >> 11) as f64 / (1u64 << 53) as f64));
+    }
+}
+
+/// The whole-face inlet and outlet of a 2D channel against the per-node rules they replace:
+/// the same bits everywhere in the buffer, for either x-face, any kind of y-side at the ends.
+fn x_face_paths_agree<T: lbm_core::Real>(seed: u64, nx: usize, ny: usize, ends: [usize; 2]) {
+    let kinds = [
+        Side::Periodic,
+        Side::Wall([T::zero(); 3]),
+        Side::Wall([T::c(0.03), T::zero(), T::zero()]),
+        Side::Outflow,
+    ];
+    let mut sides = DomainSides::<T>::closed_box()
+        .with(Face::YMin, kinds[ends[0]])
+        .with(Face::YMax, kinds[ends[1]]);
+    if ends.contains(&0) {
+        // A periodic axis is periodic at both ends.
+        sides = sides
+            .with(Face::YMin, Side::Periodic)
+            .with(Face::YMax, Side::Periodic);
+    }
+    let profile = Profile::new(Shape::PowerLaw { n: 7.0 }, 0.04).ramped(10);
+    // The second grid is taller than the one the inlet's shape table was made for.
+    for (face, ny) in [(Face::XMin, ny), (Face::XMax, ny), (Face::XMin, ny + 1)] {
+        let grid = Grid::new_2d(nx, ny).unwrap();
+        let mut start = Populations::<D2Q9, T>::new(grid);
+        noisy_everywhere(&mut start, seed);
+        let (mut whole, mut per_node) = (start.clone(), start.clone());
+        sides.fill_inflow_x_2d(&mut whole, face, profile, 3);
+        sides.fill_inflow(&mut per_node, face, profile, 3);
+        let same = whole
+            .data()
+            .iter()
+            .zip(per_node.data())
+            .all(|(a, b)| a.f64().to_bits() == b.f64().to_bits());
+        assert!(same, "inflow at {face:?}, ends {ends:?}, {nx} x {ny}");
+        let (mut whole, mut per_node) = (start.clone(), start.clone());
+        sides.fill_outflow_x_2d(&mut whole, face);
+        sides.fill_outflow(&mut per_node, face);
+        let same = whole
+            .data()
+            .iter()
+            .zip(per_node.data())
+            .all(|(a, b)| a.f64().to_bits() == b.f64().to_bits());
+        assert!(same, "outflow at {face:?}, ends {ends:?}, {nx} x {ny}");
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+    #[test]
+    fn whole_x_face_fills_match_the_per_node_rules(
+        seed in any::<u64>(),
+        nx in 2usize..9,
+        ny in 1usize..7,
+        ends in [0usize..4, 0usize..4],
+    ) {
+        x_face_paths_agree::<f64>(seed, nx, ny, ends);
+        x_face_paths_agree::<f32>(seed, nx, ny, ends);
+    }
+}

@@ -24,9 +24,13 @@
 //! non-periodic side (two walls, or a Zou-He side meeting another open side) is treated as a
 //! resting wall node: its unknown populations bounce back.
 
+use std::sync::OnceLock;
+
 use lbm_core::{Lattice, Populations, Real};
 
 use crate::profile::Profile;
+
+mod x_faces;
 
 /// One of the six sides of the domain.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -97,9 +101,17 @@ pub enum Side<T> {
 }
 
 /// The six sides of a box domain: periodic by default.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 pub struct DomainSides<T> {
     sides: [Side<T>; 6],
+    /// The inlet profile's shape at each node of the two x-faces, computed at the first fill.
+    x_face_shapes: [OnceLock<x_faces::ShapeTable>; 2],
+}
+
+impl<T: PartialEq> PartialEq for DomainSides<T> {
+    fn eq(&self, other: &Self) -> bool {
+        self.sides == other.sides
+    }
 }
 
 impl<T: Real> Default for DomainSides<T> {
@@ -111,21 +123,27 @@ impl<T: Real> Default for DomainSides<T> {
 impl<T: Real> DomainSides<T> {
     /// All sides periodic.
     pub fn periodic() -> Self {
-        Self {
-            sides: [Side::Periodic; 6],
-        }
+        Self::from_sides([Side::Periodic; 6])
     }
 
     /// All sides resting walls (a closed box).
     pub fn closed_box() -> Self {
+        Self::from_sides([Side::Wall([T::zero(); 3]); 6])
+    }
+
+    fn from_sides(sides: [Side<T>; 6]) -> Self {
         Self {
-            sides: [Side::Wall([T::zero(); 3]); 6],
+            sides,
+            x_face_shapes: Default::default(),
         }
     }
 
     /// Sets what `face` is.
     pub fn with(mut self, face: Face, side: Side<T>) -> Self {
         self.sides[face.slot()] = side;
+        if face.axis() == 0 {
+            self.x_face_shapes[face.slot()] = OnceLock::new();
+        }
         self
     }
 
@@ -182,7 +200,11 @@ impl<T: Real> DomainSides<T> {
                     self.fill_zou_he(f, face, ZouHe::Velocity(profile, time))
                 }
                 Side::Pressure(rho) => self.fill_zou_he(f, face, ZouHe::Pressure(rho.f64())),
+                Side::Outflow if L::D == 2 && face.axis() == 0 => self.fill_outflow_x_2d(f, face),
                 Side::Outflow => self.fill_outflow(f, face),
+                Side::Inflow(profile) if L::D == 2 && face.axis() == 0 => {
+                    self.fill_inflow_x_2d(f, face, profile, time)
+                }
                 Side::Inflow(profile) => self.fill_inflow(f, face, profile, time),
                 Side::OpenPressure(rho) => self.fill_open_pressure(f, face, rho.f64()),
                 Side::Periodic | Side::Wall(_) => {}
@@ -345,7 +367,7 @@ impl<T: Real> DomainSides<T> {
         });
     }
 
-    fn fill_inflow<L: Lattice>(
+    pub(crate) fn fill_inflow<L: Lattice>(
         &self,
         f: &mut Populations<L, T>,
         face: Face,
@@ -408,7 +430,7 @@ impl<T: Real> DomainSides<T> {
         });
     }
 
-    fn fill_outflow<L: Lattice>(&self, f: &mut Populations<L, T>, face: Face) {
+    pub(crate) fn fill_outflow<L: Lattice>(&self, f: &mut Populations<L, T>, face: Face) {
         let grid = *f.grid();
         let (axis, inward) = (face.axis(), face.inward());
         Self::for_each_node(&grid, face, |cell| {
