@@ -198,6 +198,31 @@ fn channel<D: DiskLink>(scene: &Scene, derived: &Derived, disks: D) -> Result<Bo
     })
 }
 
+/// Where a failing cell lies next to a disk (within two radii of its surface): which disk, how
+/// far, and that the disk's near field is then the place to look.
+fn near_disk(disks: &[Disk], cell: [usize; 3], dx: f64) -> Option<String> {
+    let centre = [cell[0] as f64 + 0.5, cell[1] as f64 + 0.5];
+    let (k, gap, disk) = disks
+        .iter()
+        .enumerate()
+        .map(|(k, d)| {
+            (
+                k,
+                (centre[0] - d.center[0]).hypot(centre[1] - d.center[1]) - d.radius,
+                d,
+            )
+        })
+        .min_by(|a, b| a.1.total_cmp(&b.1))?;
+    (gap <= 2.0 * disk.radius).then(|| {
+        format!(
+            "; the cell is {gap:.1} cells from the surface of disk {k} (centre at x = {:.4} m, y = {:.4} m, {:.1} cells in radius): the disk's near field went unhealthy first",
+            disk.center[0] * dx,
+            disk.center[1] * dx,
+            disk.radius
+        )
+    })
+}
+
 /// Wall names, in the order of [`walls`].
 pub const WALL_NAMES: [&str; 4] = ["inlet-screen", "outlet-screen", "bed", "roof"];
 
@@ -446,8 +471,13 @@ impl Run {
                             ),
                             _ => "; set lattice.operator = \"kbc\" (entropic)".to_string(),
                         };
+                        let near = model
+                            .particles
+                            .as_ref()
+                            .and_then(|p| near_disk(p.disks(), e.cell, self.derived.dx))
+                            .unwrap_or_default();
                         self.outcome.failure = Some(format!(
-                            "model {}: {e} (time {:.4} s){advice}",
+                            "model {}: {e} (time {:.4} s){near}{advice}",
                             self.outcome.models[m],
                             step as f64 * self.derived.dt
                         ));
@@ -528,5 +558,29 @@ impl Run {
             self.outcome.fields.push(format!("fields/{name}"));
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_failing_cell_next_to_a_disk_names_the_disk() {
+        // Node (x, y) sits at (x + 1/2, y + 1/2): the cell (15, 10) is hypot(5.5, 0.5) - 4 = 1.52
+        // cells from the surface of a disk of radius 4 centred at (10, 10).
+        let disks = [
+            Disk::at_rest([40.0, 10.0], 3.0, 2.5),
+            Disk::at_rest([10.0, 10.0], 4.0, 2.5),
+        ];
+        let note = near_disk(&disks, [15, 10, 0], 1e-3).expect("next to disk 1");
+        assert!(
+            note.contains("1.5 cells from the surface of disk 1"),
+            "{note}"
+        );
+        assert!(note.contains("x = 0.0100 m"), "{note}");
+        // More than two radii from every surface: no note.
+        assert_eq!(near_disk(&disks, [25, 10, 0], 1e-3), None);
+        assert_eq!(near_disk(&[], [15, 10, 0], 1e-3), None);
     }
 }
