@@ -223,6 +223,23 @@ fn near_disk(disks: &[Disk], cell: [usize; 3], dx: f64) -> Option<String> {
     })
 }
 
+/// What to change after a health failure, given the operator and whether the failing cell lies
+/// next to a disk of the resolved model.
+fn health_advice(operator: SceneOperator, near_resolved_disk: bool, derived: &Derived) -> String {
+    match operator {
+        SceneOperator::Entropic | SceneOperator::Kbc if near_resolved_disk => format!(
+            "; this scene already uses an entropic operator and the resolved disk coupling is the weak point: the default scene's resolved model stops at 60-100 cells across but completes at 40-50 (README, \"Not yet robust\"), so raising lattice.cells_across (now {}) may not help; fewer cells across, or particles.force_models = [\"explicit\"], may",
+            derived.ny
+        ),
+        SceneOperator::Entropic | SceneOperator::Kbc => format!(
+            "; this scene already uses an entropic operator: raise lattice.cells_across (now {}) so that tau - 1/2 = {:.1e} grows with the resolution",
+            derived.ny,
+            derived.tau - 0.5
+        ),
+        _ => "; set lattice.operator = \"kbc\" (entropic)".to_string(),
+    }
+}
+
 /// Wall names, in the order of [`walls`].
 pub const WALL_NAMES: [&str; 4] = ["inlet-screen", "outlet-screen", "bed", "roof"];
 
@@ -463,19 +480,16 @@ impl Run {
             if step.is_multiple_of(self.derived.health_every) || step == total {
                 for (m, model) in self.models.iter().enumerate() {
                     if let Err(e) = model.fluid.health(HEALTH_MACH_LIMIT) {
-                        let advice = match self.scene.lattice.operator {
-                            SceneOperator::Entropic | SceneOperator::Kbc => format!(
-                                "; this scene already uses an entropic operator: raise lattice.cells_across (now {}) so that tau - 1/2 = {:.1e} grows with the resolution",
-                                self.derived.ny,
-                                self.derived.tau - 0.5
-                            ),
-                            _ => "; set lattice.operator = \"kbc\" (entropic)".to_string(),
-                        };
                         let near = model
                             .particles
                             .as_ref()
-                            .and_then(|p| near_disk(p.disks(), e.cell, self.derived.dx))
-                            .unwrap_or_default();
+                            .and_then(|p| near_disk(p.disks(), e.cell, self.derived.dx));
+                        let advice = health_advice(
+                            self.scene.lattice.operator,
+                            model.resolved && near.is_some(),
+                            &self.derived,
+                        );
+                        let near = near.unwrap_or_default();
                         self.outcome.failure = Some(format!(
                             "model {}: {e} (time {:.4} s){near}{advice}",
                             self.outcome.models[m],
@@ -582,5 +596,22 @@ mod tests {
         // More than two radii from every surface: no note.
         assert_eq!(near_disk(&disks, [25, 10, 0], 1e-3), None);
         assert_eq!(near_disk(&[], [15, 10, 0], 1e-3), None);
+    }
+
+    #[test]
+    fn advice_after_a_failure_fits_the_operator_and_the_place() {
+        let derived = Scene::default().derive().expect("the default scene");
+        let bgk = health_advice(SceneOperator::Bgk, true, &derived);
+        assert!(bgk.contains("lattice.operator = \"kbc\""), "{bgk}");
+        let refine = health_advice(SceneOperator::Kbc, false, &derived);
+        assert!(
+            refine.contains("raise lattice.cells_across (now 50)"),
+            "{refine}"
+        );
+        let disk = health_advice(SceneOperator::Entropic, true, &derived);
+        assert!(
+            disk.contains("may not help") && disk.contains("\"explicit\""),
+            "{disk}"
+        );
     }
 }
