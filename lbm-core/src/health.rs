@@ -39,17 +39,28 @@ pub struct HealthError {
     pub issue: HealthIssue,
 }
 
+impl HealthError {
+    /// Where and what, without the generic advice: "simulation unhealthy at step S, cell (x, y,
+    /// z): local Mach number ... >= ...", for callers that know a better remedy.
+    pub fn finding(&self) -> String {
+        let [x, y, z] = self.cell;
+        let what = match self.issue {
+            HealthIssue::NotFinite => "a population is NaN or infinite".to_string(),
+            HealthIssue::NonPositiveDensity { density } => format!("density {density:.4e} <= 0"),
+            HealthIssue::Mach { mach, limit } => format!("local Mach number {mach:.3} >= {limit}"),
+        };
+        format!(
+            "simulation unhealthy at step {}, cell ({x}, {y}, {z}): {what}",
+            self.step
+        )
+    }
+}
+
 fn describe(e: &HealthError) -> String {
-    let [x, y, z] = e.cell;
-    let what = match e.issue {
-        HealthIssue::NotFinite => "a population is NaN or infinite".to_string(),
-        HealthIssue::NonPositiveDensity { density } => format!("density {density:.4e} <= 0"),
-        HealthIssue::Mach { mach, limit } => format!("local Mach number {mach:.3} >= {limit}"),
-    };
     format!(
-        "simulation unhealthy at step {}, cell ({x}, {y}, {z}): {what}; try the entropic operator, \
-         a larger relaxation time, a finer grid or a smaller lattice velocity",
-        e.step
+        "{}; try the entropic operator, a larger relaxation time, a finer grid or a smaller \
+         lattice velocity",
+        e.finding()
     )
 }
 
@@ -314,6 +325,11 @@ mod tests {
         assert_eq!(err.issue, HealthIssue::NotFinite);
         let msg = err.to_string();
         assert!(msg.contains("step 17") && msg.contains("(5, 4, 0)") && msg.contains("entropic"));
+        // The finding alone: where and what, the message without its advice.
+        let finding = err.finding();
+        assert!(finding.contains("step 17") && finding.contains("(5, 4, 0)"));
+        assert!(finding.contains("NaN") && !finding.contains("entropic"));
+        assert!(msg.starts_with(&format!("{finding}; try ")));
 
         let mut sim =
             Simulation::<D2Q9, f64, _>::new(Grid::new_2d(4, 4).unwrap(), Bgk::new(0.8).unwrap());

@@ -489,9 +489,16 @@ impl Run {
                             model.resolved && near.is_some(),
                             &self.derived,
                         );
+                        // Next to a resolved disk the generic remedies (a finer grid among
+                        // them) do not apply; the advice below says what does.
+                        let finding = if model.resolved && near.is_some() {
+                            e.finding()
+                        } else {
+                            e.to_string()
+                        };
                         let near = near.unwrap_or_default();
                         self.outcome.failure = Some(format!(
-                            "model {}: {e} (time {:.4} s){near}{advice}",
+                            "model {}: {finding} (time {:.4} s){near}{advice}",
                             self.outcome.models[m],
                             step as f64 * self.derived.dt
                         ));
