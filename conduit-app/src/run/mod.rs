@@ -224,10 +224,10 @@ fn near_disk(disks: &[Disk], cell: [usize; 3], dx: f64) -> Option<String> {
 }
 
 /// What to change after a health failure, given the operator and whether the failing cell lies
-/// next to a disk of the resolved model.
-fn health_advice(operator: SceneOperator, near_resolved_disk: bool, derived: &Derived) -> String {
+/// next to a disk of the resolved model with an entropic operator (`disk_limit`).
+fn health_advice(operator: SceneOperator, disk_limit: bool, derived: &Derived) -> String {
     match operator {
-        SceneOperator::Entropic | SceneOperator::Kbc if near_resolved_disk => format!(
+        SceneOperator::Entropic | SceneOperator::Kbc if disk_limit => format!(
             "; this scene already uses an entropic operator and the resolved disk coupling is the weak point: the default scene's resolved model stops at 60-100 cells across but completes at 40-50 (README, \"Not yet robust\"), so raising lattice.cells_across (now {}) may not help; fewer cells across, or particles.force_models = [\"explicit\"], may",
             derived.ny
         ),
@@ -484,14 +484,15 @@ impl Run {
                             .particles
                             .as_ref()
                             .and_then(|p| near_disk(p.disks(), e.cell, self.derived.dx));
-                        let advice = health_advice(
-                            self.scene.lattice.operator,
-                            model.resolved && near.is_some(),
-                            &self.derived,
-                        );
-                        // Next to a resolved disk the generic remedies (a finer grid among
-                        // them) do not apply; the advice below says what does.
-                        let finding = if model.resolved && near.is_some() {
+                        let operator = self.scene.lattice.operator;
+                        // Next to a resolved disk, with an entropic operator already, the
+                        // generic remedies (a finer grid among them) do not apply; the advice
+                        // says what does.
+                        let disk_limit = model.resolved
+                            && near.is_some()
+                            && matches!(operator, SceneOperator::Entropic | SceneOperator::Kbc);
+                        let advice = health_advice(operator, disk_limit, &self.derived);
+                        let finding = if disk_limit {
                             e.finding()
                         } else {
                             e.to_string()
