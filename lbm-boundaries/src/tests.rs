@@ -267,6 +267,14 @@ fn noisy_everywhere<T: lbm_core::Real>(f: &mut Populations<D2Q9, T>, seed: u64) 
     }
 }
 
+/// Whether two buffers hold the same bits everywhere, halo and padding included.
+fn same_bits<T: lbm_core::Real>(a: &Populations<D2Q9, T>, b: &Populations<D2Q9, T>) -> bool {
+    a.data()
+        .iter()
+        .zip(b.data())
+        .all(|(x, y)| x.f64().to_bits() == y.f64().to_bits())
+}
+
 /// The whole-face inlet and outlet of a 2D channel against the per-node rules they replace:
 /// the same bits everywhere in the buffer, for either x-face, any kind of y-side at the ends.
 fn x_face_paths_agree<T: lbm_core::Real>(seed: u64, nx: usize, ny: usize, ends: [usize; 2]) {
@@ -294,21 +302,17 @@ fn x_face_paths_agree<T: lbm_core::Real>(seed: u64, nx: usize, ny: usize, ends: 
         let (mut whole, mut per_node) = (start.clone(), start.clone());
         sides.fill_inflow_x_2d(&mut whole, face, profile, 3);
         sides.fill_inflow(&mut per_node, face, profile, 3);
-        let same = whole
-            .data()
-            .iter()
-            .zip(per_node.data())
-            .all(|(a, b)| a.f64().to_bits() == b.f64().to_bits());
-        assert!(same, "inflow at {face:?}, ends {ends:?}, {nx} x {ny}");
+        assert!(
+            same_bits(&whole, &per_node),
+            "inflow at {face:?}, ends {ends:?}, {nx} x {ny}"
+        );
         let (mut whole, mut per_node) = (start.clone(), start.clone());
         sides.fill_outflow_x_2d(&mut whole, face);
         sides.fill_outflow(&mut per_node, face);
-        let same = whole
-            .data()
-            .iter()
-            .zip(per_node.data())
-            .all(|(a, b)| a.f64().to_bits() == b.f64().to_bits());
-        assert!(same, "outflow at {face:?}, ends {ends:?}, {nx} x {ny}");
+        assert!(
+            same_bits(&whole, &per_node),
+            "outflow at {face:?}, ends {ends:?}, {nx} x {ny}"
+        );
     }
 }
 
