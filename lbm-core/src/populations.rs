@@ -23,6 +23,12 @@ pub struct Populations<L: Lattice, T: Real> {
 /// Bytes of the alignment block: one AVX-512 vector, one cache line.
 const ALIGN_BYTES: usize = 64;
 
+/// Bytes of a transparent huge page (x86-64 and most aarch64 kernels).
+const HUGE_PAGE_BYTES: usize = 2 << 20;
+
+/// Lattices from this size on are aligned to, and backed by, huge pages.
+const HUGE_MIN_BYTES: usize = 1 << 20;
+
 impl<L: Lattice, T: Real> Clone for Populations<L, T> {
     fn clone(&self) -> Self {
         let mut copy = Self::new(self.grid);
@@ -46,10 +52,22 @@ impl<L: Lattice, T: Real> Populations<L, T> {
         let block = (ALIGN_BYTES / core::mem::size_of::<T>()).max(1);
         let row_stride = (block + grid.nx() + 1).next_multiple_of(block);
         let len = grid.lines() * L::Q * row_stride;
-        let buffer = vec![T::zero(); len + block];
-        let misalignment = (buffer.as_ptr() as usize / core::mem::size_of::<T>()) % block;
-        let offset = (block - misalignment) % block;
-        advise_huge_pages(&buffer);
+        // A lattice of a megabyte or more starts on a huge-page boundary and asks for huge pages:
+        // with 4 KiB pages the physical pages, and so the L2 sets the rows fall in, change from
+        // one allocation to the next, and with them the kernel's speed.
+        let huge = len * core::mem::size_of::<T>() >= HUGE_MIN_BYTES;
+        let align = if huge {
+            HUGE_PAGE_BYTES / core::mem::size_of::<T>()
+        } else {
+            block
+        };
+        let backed = len.next_multiple_of(align);
+        let buffer = vec![T::zero(); backed + align];
+        let misalignment = (buffer.as_ptr() as usize / core::mem::size_of::<T>()) % align;
+        let offset = (align - misalignment) % align;
+        if huge {
+            advise_huge_pages(&buffer[offset..offset + backed]);
+        }
         Self {
             grid,
             buffer,
@@ -225,9 +243,6 @@ impl<L: Lattice, T: Real> Populations<L, T> {
 fn advise_huge_pages<T>(data: &[T]) {
     const PAGE: usize = 4096;
     let bytes = core::mem::size_of_val(data);
-    if bytes < (4 << 20) {
-        return;
-    }
     let start = data.as_ptr() as usize;
     let aligned = start.next_multiple_of(PAGE);
     let len = (start + bytes - aligned) / PAGE * PAGE;
@@ -238,3 +253,32 @@ fn advise_huge_pages<T>(data: &[T]) {
 
 #[cfg(not(target_os = "linux"))]
 fn advise_huge_pages<T>(_data: &[T]) {}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lattice::D2Q9;
+
+    /// A lattice of a megabyte or more starts on a huge-page boundary; a smaller one keeps its
+    /// first interior cell of every row on a 64-byte boundary. Both hold exactly their cells.
+    #[test]
+    fn storage_is_aligned_for_huge_pages_and_simd() {
+        for (nx, ny) in [(1000, 50), (30, 7)] {
+            let f = Populations::<D2Q9, f64>::new(Grid::new_2d(nx, ny).unwrap());
+            let start = f.data().as_ptr() as usize;
+            let bytes = core::mem::size_of_val(f.data());
+            assert_eq!(f.data().len(), (ny + 2) * 9 * f.row_stride());
+            if bytes >= HUGE_MIN_BYTES {
+                assert_eq!(start % HUGE_PAGE_BYTES, 0, "{nx} x {ny}");
+            }
+            for line in [0, ny + 1] {
+                let first_interior = start + f.index(0, 1, line) * 8;
+                assert_eq!(first_interior % ALIGN_BYTES, 0, "{nx} x {ny}");
+            }
+            assert_eq!(
+                f.clone().data().as_ptr() as usize % ALIGN_BYTES,
+                start % ALIGN_BYTES
+            );
+        }
+    }
+}
