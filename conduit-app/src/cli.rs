@@ -359,9 +359,19 @@ pub struct BenchArgs {
     /// Relaxation time (> 0.5).
     #[arg(long, default_value_t = 0.6)]
     pub tau: f64,
-    /// Timed steps (default: about 2e8 updates).
+    /// Timed steps (default: about 2e8 updates); with --scene, steps per chunk (default: about
+    /// 2e7 updates).
     #[arg(long)]
     pub steps: Option<u64>,
+    /// A scene file: time its stepping (samples and health checks included, file output not)
+    /// against the bare kernel on its grid with its operator and tau, interleaved in rounds; the
+    /// grid, operator and precision (f64) come from the scene.
+    #[arg(long, conflicts_with_all = ["n", "nx", "ny", "lattice", "tau", "operator", "precision", "magic", "entropic_threshold", "equilibrium", "kernel"])]
+    pub scene: Option<std::path::PathBuf>,
+    /// With --scene: timed rounds, each a chunk of the kernel and one of the scene (at least 5,
+    /// for a 90% interval of the median ratio).
+    #[arg(long, default_value_t = 20, requires = "scene")]
+    pub rounds: usize,
     /// Operator options.
     #[command(flatten)]
     pub op: OperatorArgs,
@@ -685,39 +695,78 @@ pub fn execute(cli: &Cli) -> Result<Report> {
             let options = run_options(out, a.checkpoint_every, a.quiet);
             finish_run(run, &options, cli.json, true)
         }
-        Command::Bench(a) => {
-            let shape = a.nx.zip(a.ny);
-            let sp = spec(&a.op, a.tau)?;
-            let dim = if a.lattice == LatticeArg::D2q9 { 2 } else { 3 };
-            let cells = match shape {
-                Some((nx, ny)) => {
-                    if a.lattice != LatticeArg::D2q9 {
-                        bail!("--nx/--ny give a 2D box: use them with --lattice d2q9");
-                    }
-                    check_n(nx.min(ny)).context("--nx/--ny")?;
-                    nx.checked_mul(ny).context("--nx x --ny too large")?
-                }
-                None => {
-                    check_n(a.n)?;
-                    a.n.checked_pow(dim).context("--n too large")?
-                }
-            };
-            let steps = a.steps.unwrap_or_else(|| bench::default_steps(cells));
-            if steps == 0 {
-                bail!("--steps = 0 is out of range: at least one step");
-            }
-            let job = Bench {
-                n: a.n,
-                shape,
-                steps,
-                kernel: a.op.kernel.into(),
-            };
-            let run = dispatch(a.lattice, a.op.precision, sp, job)?;
-            let mut report = bench::report(&run, a.n, steps);
-            label(&mut report, a.lattice, &a.op);
-            Ok(report)
-        }
+        Command::Bench(a) => match &a.scene {
+            Some(path) => bench_scene(path, a),
+            None => bench_box(a),
+        },
     }
+}
+
+/// `bench --scene`: the scene against the bare kernel, interleaved.
+fn bench_scene(path: &std::path::Path, a: &BenchArgs) -> Result<Report> {
+    if a.rounds < bench::scene::MIN_ROUNDS {
+        bail!(
+            "--rounds = {} is out of range: at least {} (the fewest that give a 90% interval of the median ratio)",
+            a.rounds,
+            bench::scene::MIN_ROUNDS
+        );
+    }
+    if a.steps == Some(0) {
+        bail!("--steps = 0 is out of range: at least one step per chunk");
+    }
+    let run = ConduitRun::new(Scene::from_file(path)?)?;
+    let steps = bench::scene::chunk_steps(&run, a.rounds, a.steps)?;
+    let spec = bench::scene::operator_spec(&run);
+    let operator = run.scene().lattice.operator.name();
+    let n = run.derived().ny;
+    let job = bench::scene::SceneBench {
+        run,
+        rounds: a.rounds,
+        steps,
+    };
+    let result = dispatch(LatticeArg::D2q9, PrecisionArg::F64, spec, job)?;
+    let mut report = bench::scene_report(&result, operator, n);
+    report.kernel = lbm_core::Kernel::Simd.name().into();
+    report.simd_level = lbm_core::lane::simd_level_name().into();
+    report.threads = rayon::current_num_threads();
+    if let Some(obj) = report.details.as_object_mut() {
+        obj.insert("scene".into(), path.display().to_string().into());
+    }
+    Ok(report)
+}
+
+/// `bench` on a periodic box.
+fn bench_box(a: &BenchArgs) -> Result<Report> {
+    let shape = a.nx.zip(a.ny);
+    let sp = spec(&a.op, a.tau)?;
+    let dim = if a.lattice == LatticeArg::D2q9 { 2 } else { 3 };
+    let cells = match shape {
+        Some((nx, ny)) => {
+            if a.lattice != LatticeArg::D2q9 {
+                bail!("--nx/--ny give a 2D box: use them with --lattice d2q9");
+            }
+            check_n(nx.min(ny)).context("--nx/--ny")?;
+            nx.checked_mul(ny).context("--nx x --ny too large")?
+        }
+        None => {
+            check_n(a.n)?;
+            a.n.checked_pow(dim).context("--n too large")?
+        }
+    };
+    let steps = a.steps.unwrap_or_else(|| bench::default_steps(cells));
+    if steps == 0 {
+        bail!("--steps = 0 is out of range: at least one step");
+    }
+    let job = Bench {
+        n: a.n,
+        shape,
+        steps,
+        kernel: a.op.kernel.into(),
+    };
+    let run = dispatch(a.lattice, a.op.precision, sp, job)?;
+    let mut report = bench::report(&run, a.n, steps);
+    label(&mut report, a.lattice, &a.op);
+    Ok(report)
 }
 
 /// Case name of the `scene` command's report (its table is not printed: stdout is the scene).

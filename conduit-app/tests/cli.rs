@@ -105,6 +105,25 @@ fn bad_input_exits_nonzero_with_a_clear_message() {
     rejects(&["bench", "--nx", "64"], "--ny");
     rejects(&["bench", "--nx", "64", "--ny", "2"], "at least 4");
     rejects(&["validate", "taylor-green", "--operator", "mrt"], "mrt");
+    let scene = format!(
+        "{}/tests/scenes/small_viscous.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    // The scene sets the grid, operator and tau of `bench --scene`.
+    rejects(
+        &["bench", "--scene", &scene, "--tau", "0.7"],
+        "cannot be used with",
+    );
+    rejects(&["bench", "--rounds", "7"], "--scene");
+    rejects(&["bench", "--scene", &scene, "--rounds", "3"], "at least 5");
+    rejects(
+        &["bench", "--scene", &scene, "--steps", "0"],
+        "at least one step",
+    );
+    rejects(
+        &["bench", "--scene", "no-such-scene.toml"],
+        "no-such-scene.toml",
+    );
 }
 
 /// BGK at tau = 0.5001 (Re ~ 4e4 on a 16^2 grid) diverges: the health check stops the run and the

@@ -325,3 +325,77 @@ fn the_default_scene_completes_with_kbc() {
         assert!(out_dir.join(name).exists(), "{name}");
     }
 }
+
+/// `bench --scene`: the scene and the bare kernel on its grid, timed in alternating chunks. Each
+/// round's ratio is its two MLUPS; with five rounds the 90% interval of the median is their range
+/// (order statistics 1 and 5 cover the median with probability 1 - 2/2^5).
+#[test]
+fn bench_scene_pairs_the_scene_with_the_bare_kernel() {
+    let path = scene_path("small_viscous.toml");
+    let out = conduit(&[
+        "--json", "bench", "--scene", &path, "--rounds", "5", "--steps", "100",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v = json_of(&out);
+    assert_eq!(v["case"], "bench-scene");
+    assert_eq!(v["operator"], "entropic");
+    assert_eq!(v["stable"], true);
+    let d = &v["details"];
+    // Resolved and explicit force models: two fluids of 200 x 20 cells.
+    assert_eq!(d["models"], 2);
+    assert_eq!(d["cells"], 4000);
+    // The scene has 300 steps: a warm-up chunk and five timed ones fit at 300 / 6 = 50 each.
+    assert_eq!(d["steps_per_round"], 50);
+    assert_eq!(v["steps"], 250);
+    let list = |key: &str| -> Vec<f64> {
+        d[key]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect()
+    };
+    let (kernel, scene, ratios) = (list("kernel_mlups"), list("scene_mlups"), list("ratios"));
+    assert_eq!(ratios.len(), 5);
+    for r in 0..5 {
+        assert!(kernel[r] > 0.0 && scene[r] > 0.0);
+        assert!((ratios[r] - scene[r] / kernel[r]).abs() <= 1e-12 * ratios[r]);
+    }
+    let mut sorted = ratios.clone();
+    sorted.sort_by(f64::total_cmp);
+    let metric = |key: &str| v["error"][key].as_f64().unwrap();
+    assert_eq!(metric("mlups_ratio"), sorted[2]);
+    assert_eq!(metric("mlups_ratio_low"), sorted[0]);
+    assert_eq!(metric("mlups_ratio_high"), sorted[4]);
+    assert!((d["ratio_coverage"].as_f64().unwrap() - (1.0 - 2.0 / 32.0)).abs() < 1e-12);
+}
+
+/// A scene that goes unhealthy during `bench --scene` ends the rounds with the run's own health
+/// message and exit status 1 (it ran, but not healthily), not a panic or a bogus figure.
+#[test]
+fn bench_scene_reports_a_health_failure() {
+    let dir = tmp("bench-bgk");
+    let path = dir.join("bgk.toml");
+    std::fs::write(&path, "[lattice]\noperator = \"bgk\"\n").unwrap();
+    let out = conduit(&[
+        "--json",
+        "bench",
+        "--scene",
+        path.to_str().unwrap(),
+        "--rounds",
+        "5",
+        "--steps",
+        "100",
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    let v = json_of(&out);
+    assert_eq!(v["stable"], false);
+    let message = v["details"]["health_failure"]["message"].as_str().unwrap();
+    for part in ["step", "cell", "finer grid"] {
+        assert!(message.contains(part), "{message}");
+    }
+}

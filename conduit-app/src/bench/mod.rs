@@ -1,4 +1,8 @@
-//! `conduit bench`: the bare kernel on a periodic N^D box, in MLUPS.
+//! `conduit bench`: the bare kernel on a periodic N^D box, in MLUPS; with `--scene`, a scene's
+//! stepping against that kernel on the scene's grid.
+
+pub mod median;
+pub mod scene;
 
 use std::time::Instant;
 
@@ -115,5 +119,49 @@ pub fn report(run: &BenchRun, n: usize, steps: u64) -> Report {
         "bytes_per_update": run.bytes_per_update,
         "effective_bandwidth_gb_s": gbs,
     });
+    report
+}
+
+/// The report of a scene benchmark: medians over the rounds, and the ratio's interval.
+pub fn scene_report(run: &scene::SceneBenchRun, operator: &str, n: usize) -> Report {
+    let mut report = crate::validate::blank_report(
+        "bench-scene",
+        "d2q9",
+        n,
+        "none: throughput measurement (the scene against the bare periodic kernel, interleaved)",
+    );
+    let median = |v: &[f64]| median::median(v).unwrap_or(f64::NAN);
+    report.operator = operator.into();
+    report.precision = "f64".into();
+    report.steps = run.steps * run.ratios.len() as u64;
+    report.wall_seconds = run.scene_seconds;
+    report.mlups = median(&run.scene_mlups);
+    report.stable = run.kernel_stable && run.failure.is_none();
+    report.passed = report.stable;
+    report
+        .error
+        .insert("kernel_mlups".into(), median(&run.kernel_mlups));
+    report
+        .error
+        .insert("scene_mlups".into(), median(&run.scene_mlups));
+    let ratio = run.ratio();
+    if let Some(r) = ratio {
+        report.error.insert("mlups_ratio".into(), r.median);
+        report.error.insert("mlups_ratio_low".into(), r.low);
+        report.error.insert("mlups_ratio_high".into(), r.high);
+    }
+    report.details = json!({
+        "cells": run.cells,
+        "models": run.models,
+        "rounds": run.ratios.len(),
+        "steps_per_round": run.steps,
+        "ratio_coverage": ratio.map(|r| r.coverage),
+        "kernel_mlups": run.kernel_mlups,
+        "scene_mlups": run.scene_mlups,
+        "ratios": run.ratios,
+    });
+    if let (Some(failure), Some(details)) = (&run.failure, report.details.as_object_mut()) {
+        details.insert("health_failure".into(), json!({ "message": failure }));
+    }
     report
 }

@@ -17,7 +17,7 @@ use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use lbm_boundaries::Profile;
 use lbm_core::{Bgk, D2Q9, Trt};
 use lbm_entropic::{Entropic, Kbc, Polynomial};
@@ -464,6 +464,58 @@ impl Run {
         self.outcome.steps += 1;
     }
 
+    /// After a step: the trajectory sample and the health check due at it (a failure goes into
+    /// the outcome).
+    fn monitor(&mut self) {
+        let (step, total) = (self.outcome.steps, self.derived.steps);
+        if step.is_multiple_of(self.derived.trajectory_every) || step == total {
+            self.record_samples();
+        }
+        if step.is_multiple_of(self.derived.health_every) || step == total {
+            for (m, model) in self.models.iter().enumerate() {
+                if let Err(e) = model.fluid.health(HEALTH_MACH_LIMIT) {
+                    let near = model
+                        .particles
+                        .as_ref()
+                        .and_then(|p| near_disk(p.disks(), e.cell, self.derived.dx));
+                    let operator = self.scene.lattice.operator;
+                    // Next to a resolved disk, with an entropic operator already, the
+                    // generic remedies (a finer grid among them) do not apply; the advice
+                    // says what does.
+                    let disk_limit = model.resolved
+                        && near.is_some()
+                        && matches!(operator, SceneOperator::Entropic | SceneOperator::Kbc);
+                    let advice = health_advice(operator, disk_limit, &self.derived);
+                    let finding = if disk_limit {
+                        e.finding()
+                    } else {
+                        e.to_string()
+                    };
+                    let near = near.unwrap_or_default();
+                    self.outcome.failure = Some(format!(
+                        "model {}: {finding} (time {:.4} s){near}{advice}",
+                        self.outcome.models[m],
+                        step as f64 * self.derived.dt
+                    ));
+                    break;
+                }
+            }
+        }
+    }
+
+    /// Advances every model by `steps` steps with the samples and health checks of a run but no
+    /// output (what `conduit bench --scene` times); stops at the first health failure.
+    pub fn advance_monitored(&mut self, steps: u64) -> Result<()> {
+        for _ in 0..steps {
+            self.step();
+            self.monitor();
+            if let Some(failure) = &self.outcome.failure {
+                bail!("{failure}");
+            }
+        }
+        Ok(())
+    }
+
     /// Runs to the scene's end (or the first unhealthy state), writing into `out` as it goes.
     pub fn run_to_end(&mut self, options: &Options) -> Result<()> {
         let total = self.derived.steps;
@@ -473,40 +525,8 @@ impl Run {
         let mut output_seconds = 0.0;
         while self.outcome.steps < total {
             self.step();
+            self.monitor();
             let step = self.outcome.steps;
-            if step.is_multiple_of(self.derived.trajectory_every) || step == total {
-                self.record_samples();
-            }
-            if step.is_multiple_of(self.derived.health_every) || step == total {
-                for (m, model) in self.models.iter().enumerate() {
-                    if let Err(e) = model.fluid.health(HEALTH_MACH_LIMIT) {
-                        let near = model
-                            .particles
-                            .as_ref()
-                            .and_then(|p| near_disk(p.disks(), e.cell, self.derived.dx));
-                        let operator = self.scene.lattice.operator;
-                        // Next to a resolved disk, with an entropic operator already, the
-                        // generic remedies (a finer grid among them) do not apply; the advice
-                        // says what does.
-                        let disk_limit = model.resolved
-                            && near.is_some()
-                            && matches!(operator, SceneOperator::Entropic | SceneOperator::Kbc);
-                        let advice = health_advice(operator, disk_limit, &self.derived);
-                        let finding = if disk_limit {
-                            e.finding()
-                        } else {
-                            e.to_string()
-                        };
-                        let near = near.unwrap_or_default();
-                        self.outcome.failure = Some(format!(
-                            "model {}: {finding} (time {:.4} s){near}{advice}",
-                            self.outcome.models[m],
-                            step as f64 * self.derived.dt
-                        ));
-                        break;
-                    }
-                }
-            }
             let t_out = Instant::now();
             if let Some(out) = &options.out {
                 if self.derived.field_every > 0 && step.is_multiple_of(self.derived.field_every) {
