@@ -326,6 +326,35 @@ fn the_default_scene_completes_with_kbc() {
     }
 }
 
+/// The default scene with the operator, the alpha entropic one at threshold 1e-2 (the
+/// paper's Karlin et al. 2002 ELBM), also runs to its end with every disk inside the conduit, and
+/// the alpha solve was at work in both fluids. (KBC stays the default: with the alpha operator the
+/// two force models end further apart; the README gives the figures.)
+#[test]
+fn the_default_scene_completes_with_the_alpha_entropic_operator() {
+    let dir = tmp("default-entropic");
+    let path = dir.join("entropic.toml");
+    std::fs::write(
+        &path,
+        "[lattice]\noperator = \"entropic\"\nentropic_threshold = 1e-2\n[run]\nfield_interval = 0\n",
+    )
+    .unwrap();
+    let out = conduit(&["--json", "run", path.to_str().unwrap(), "--quiet"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let s = json_of(&out)["details"].clone();
+    assert_eq!(s["stable"], true);
+    assert_eq!(s["steps"], 3600);
+    assert_eq!(s["inside_conduit"], true);
+    for model in ["resolved", "explicit"] {
+        let solved = s["alpha"][model]["solved"].as_u64().unwrap();
+        assert!(solved > 0, "{model}: {}", s["alpha"]);
+    }
+}
+
 /// `bench --scene`: the scene and the bare kernel on its grid, timed in alternating chunks. Each
 /// round's ratio is its two MLUPS; with five rounds the 90% interval of the median is their range
 /// (order statistics 1 and 5 cover the median with probability 1 - 2/2^5).
