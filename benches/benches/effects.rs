@@ -1,7 +1,9 @@
 //! Criterion group `effects`: the time of one step of the default conduit scene with each effect
 //! switched off in turn (`conduit study effects` runs the same variants to their end); and group
 //! `fluid-only-overhead`: the fluid-only scene against the bare kernel on the same grid and
-//! operator (the overhead of the inlet, outlet, walls and the run loop).
+//! operator (the overhead of the inlet, outlet, walls and the run loop). Criterion runs the two
+//! one after the other; `conduit bench --scene FILE` interleaves them in rounds and gives the
+//! ratio an interval, which is steadier on a shared machine.
 //!
 //! `cargo bench -p benches --bench effects`. Throughput is lattice-node updates summed over the
 //! force models (Melem/s = MLUPS). Both threads of the default pool, as `conduit run` uses.

@@ -364,8 +364,10 @@ pub struct BenchArgs {
     #[arg(long)]
     pub steps: Option<u64>,
     /// A scene file: time its stepping (samples and health checks included, file output not)
-    /// against the bare kernel on its grid with its operator and tau, interleaved in rounds; the
-    /// grid, operator and precision (f64) come from the scene.
+    /// against the bare kernel on a periodic box of its grid with its operator and tau,
+    /// interleaved in rounds; the grid, operator and precision (f64) come from the scene. The box
+    /// holds a vortex flow: an operator whose cost depends on the flow (entropic) is compared on
+    /// different flows.
     #[arg(long, conflicts_with_all = ["n", "nx", "ny", "lattice", "tau", "operator", "precision", "magic", "entropic_threshold", "equilibrium", "kernel"])]
     pub scene: Option<std::path::PathBuf>,
     /// With --scene: timed rounds, each a chunk of the kernel and one of the scene (at least 5,
