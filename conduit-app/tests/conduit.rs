@@ -25,6 +25,16 @@ fn tmp(name: &str) -> PathBuf {
     dir
 }
 
+/// Writes `text` (a scene; what it leaves out is the default) to `scene.toml` in a fresh folder;
+/// returns the folder and the file's path.
+fn scene_file(name: &str, text: &str) -> (PathBuf, String) {
+    let dir = tmp(name);
+    let path = dir.join("scene.toml");
+    std::fs::write(&path, text).unwrap();
+    let path = path.to_str().unwrap().to_string();
+    (dir, path)
+}
+
 fn json_of(out: &Output) -> serde_json::Value {
     let text = String::from_utf8_lossy(&out.stdout);
     let last = text.lines().last().unwrap_or_default();
@@ -248,18 +258,15 @@ fn resume_after_a_checkpoint_is_bit_for_bit() {
 
 #[test]
 fn default_scene_with_bgk_is_stopped_by_the_health_monitor() {
-    let dir = tmp("bgk");
-    let path = dir.join("bgk.toml");
-    std::fs::write(
-        &path,
+    let (dir, path) = scene_file(
+        "bgk",
         "[lattice]\noperator = \"bgk\"\n[run]\nfield_interval = 0\n",
-    )
-    .unwrap();
+    );
     let out_dir = dir.join("out");
     let out = conduit(&[
         "--json",
         "run",
-        path.to_str().unwrap(),
+        &path,
         "--out",
         out_dir.to_str().unwrap(),
         "--quiet",
@@ -332,14 +339,11 @@ fn the_default_scene_completes_with_kbc() {
 /// two force models end further apart; the README gives the figures.)
 #[test]
 fn the_default_scene_completes_with_the_alpha_entropic_operator() {
-    let dir = tmp("default-entropic");
-    let path = dir.join("entropic.toml");
-    std::fs::write(
-        &path,
+    let (_, path) = scene_file(
+        "default-entropic",
         "[lattice]\noperator = \"entropic\"\nentropic_threshold = 1e-2\n[run]\nfield_interval = 0\n",
-    )
-    .unwrap();
-    let out = conduit(&["--json", "run", path.to_str().unwrap(), "--quiet"]);
+    );
+    let out = conduit(&["--json", "run", &path, "--quiet"]);
     assert!(
         out.status.success(),
         "{}",
@@ -407,18 +411,9 @@ fn bench_scene_pairs_the_scene_with_the_bare_kernel() {
 /// message and exit status 1 (it ran, but not healthily), not a panic or a bogus figure.
 #[test]
 fn bench_scene_reports_a_health_failure() {
-    let dir = tmp("bench-bgk");
-    let path = dir.join("bgk.toml");
-    std::fs::write(&path, "[lattice]\noperator = \"bgk\"\n").unwrap();
+    let (_, path) = scene_file("bench-bgk", "[lattice]\noperator = \"bgk\"\n");
     let out = conduit(&[
-        "--json",
-        "bench",
-        "--scene",
-        path.to_str().unwrap(),
-        "--rounds",
-        "5",
-        "--steps",
-        "100",
+        "--json", "bench", "--scene", &path, "--rounds", "5", "--steps", "100",
     ]);
     assert_eq!(out.status.code(), Some(1));
     let v = json_of(&out);
