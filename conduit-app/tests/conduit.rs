@@ -35,6 +35,21 @@ fn scene_file(name: &str, text: &str) -> (PathBuf, String) {
     (dir, path)
 }
 
+/// The summary of a run of the default scene's grid and duration that must have run to its end
+/// (3600 steps), healthy, with every disk inside the conduit.
+fn completed_default_scene(out: &Output) -> serde_json::Value {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let s = json_of(out)["details"].clone();
+    assert_eq!(s["stable"], true);
+    assert_eq!(s["steps"], 3600);
+    assert_eq!(s["inside_conduit"], true);
+    s
+}
+
 fn json_of(out: &Output) -> serde_json::Value {
     let text = String::from_utf8_lossy(&out.stdout);
     let last = text.lines().last().unwrap_or_default();
@@ -305,15 +320,7 @@ fn the_default_scene_completes_with_kbc() {
         out_dir.to_str().unwrap(),
         "--quiet",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let s = json_of(&out)["details"].clone();
-    assert_eq!(s["stable"], true);
-    assert_eq!(s["steps"], 3600);
-    assert_eq!(s["inside_conduit"], true);
+    let s = completed_default_scene(&out);
     let per_particle = s["trajectory_difference"]["per_particle"]
         .as_array()
         .unwrap();
@@ -344,15 +351,7 @@ fn the_default_scene_completes_with_the_alpha_entropic_operator() {
         "[lattice]\noperator = \"entropic\"\nentropic_threshold = 1e-2\n[run]\nfield_interval = 0\n",
     );
     let out = conduit(&["--json", "run", &path, "--quiet"]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let s = json_of(&out)["details"].clone();
-    assert_eq!(s["stable"], true);
-    assert_eq!(s["steps"], 3600);
-    assert_eq!(s["inside_conduit"], true);
+    let s = completed_default_scene(&out);
     for model in ["resolved", "explicit"] {
         let solved = s["alpha"][model]["solved"].as_u64().unwrap();
         assert!(solved > 0, "{model}: {}", s["alpha"]);
