@@ -9,8 +9,9 @@
 //! force models (Melem/s = MLUPS). Both threads of the default pool, as `conduit run` uses.
 
 use conduit_app::bench::periodic_box;
+use conduit_app::dispatch::OperatorArg;
 use conduit_app::run::Run;
-use conduit_app::scene::{Scene, SceneOperator};
+use conduit_app::scene::Scene;
 use conduit_app::study::effects::variants;
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use lbm_core::{Bgk, D2Q9, Grid, Kernel};
@@ -59,7 +60,7 @@ fn overhead(c: &mut Criterion) {
     kbc_scene.particles.disk.clear();
     let mut bgk_scene = kbc_scene.clone();
     bgk_scene.fluid.viscosity = 1e-4;
-    bgk_scene.lattice.operator = SceneOperator::Bgk;
+    bgk_scene.lattice.operator = OperatorArg::Bgk;
     for (name, scene) in [("kbc", kbc_scene), ("bgk", bgk_scene)] {
         let d = scene.derive().expect("a valid scene");
         group.throughput(Throughput::Elements((d.nx * d.ny) as u64));

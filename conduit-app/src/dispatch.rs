@@ -4,9 +4,11 @@ use anyhow::Result;
 use clap::ValueEnum;
 use lbm_core::{Bgk, Collision, D2Q9, D3Q19, D3Q27, Lattice, Real, Trt};
 use lbm_entropic::{Entropic, EntropicStats, EquilibriumForm, Kbc, Polynomial, ProductForm};
+use serde::{Deserialize, Serialize};
 
 /// Lattice choice.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum LatticeArg {
     /// Two-dimensional, nine velocities.
     D2q9,
@@ -16,8 +18,10 @@ pub enum LatticeArg {
     D3q27,
 }
 
-/// Collision operator choice.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+/// Collision operator choice: the one type for the `--operator` option and the scene's
+/// `lattice.operator` key.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum OperatorArg {
     /// Single relaxation time.
     Bgk,
@@ -41,8 +45,20 @@ impl OperatorArg {
     }
 }
 
+impl LatticeArg {
+    /// Lower-case name, as in the reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            LatticeArg::D2q9 => D2Q9::NAME,
+            LatticeArg::D3q19 => D3Q19::NAME,
+            LatticeArg::D3q27 => D3Q27::NAME,
+        }
+    }
+}
+
 /// Equilibrium of the entropic operator.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum EquilibriumArg {
     /// Second-order polynomial (the BGK one).
     Polynomial,
@@ -51,7 +67,8 @@ pub enum EquilibriumArg {
 }
 
 /// Precision choice.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum PrecisionArg {
     /// Single precision.
     F32,
@@ -59,8 +76,27 @@ pub enum PrecisionArg {
     F64,
 }
 
+impl PrecisionArg {
+    /// Lower-case name, as in the reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            PrecisionArg::F32 => "f32",
+            PrecisionArg::F64 => "f64",
+        }
+    }
+
+    /// Machine epsilon of the precision.
+    pub fn epsilon(self) -> f64 {
+        match self {
+            PrecisionArg::F32 => f32::EPSILON as f64,
+            PrecisionArg::F64 => f64::EPSILON,
+        }
+    }
+}
+
 /// Kernel code path choice.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum KernelArg {
     /// One cell at a time.
     Scalar,
@@ -158,17 +194,50 @@ fn by_precision<L: Lattice, J: Job>(
     }
 }
 
+/// A computation on one lattice and precision, generic over the operator only (the conduit's
+/// D2Q9 f64 channel is one).
+pub trait OperatorJob<L: Lattice, T: Real> {
+    /// What it returns.
+    type Output;
+    /// Runs with the chosen, monomorphised operator.
+    fn run<C: Collision<L, T> + Clone + OperatorStats + Send + Sync + 'static>(
+        self,
+        collision: C,
+    ) -> Result<Self::Output>;
+}
+
+/// A [`Job`] seen as an [`OperatorJob`] on `L` and `T`.
+struct AtLattice<J>(J);
+
+impl<L: Lattice, T: Real, J: Job> OperatorJob<L, T> for AtLattice<J> {
+    type Output = J::Output;
+    fn run<C: Collision<L, T> + Clone + OperatorStats + Send + Sync + 'static>(
+        self,
+        collision: C,
+    ) -> Result<J::Output> {
+        self.0.run::<L, T, C>(collision)
+    }
+}
+
 fn by_operator<L: Lattice, T: Real, J: Job>(spec: OperatorSpec, job: J) -> Result<J::Output> {
+    with_operator::<L, T, _>(spec, AtLattice(job))
+}
+
+/// Runs `job` with the operator `spec` chooses: the one place an operator choice becomes a type.
+pub fn with_operator<L: Lattice, T: Real, J: OperatorJob<L, T>>(
+    spec: OperatorSpec,
+    job: J,
+) -> Result<J::Output> {
     match spec.operator {
-        OperatorArg::Bgk => job.run::<L, T, _>(Bgk::<T>::new(spec.tau)?),
-        OperatorArg::Trt => job.run::<L, T, _>(Trt::<T>::with_magic(spec.tau, spec.magic)?),
-        OperatorArg::Kbc => job.run::<L, T, _>(Kbc::<T>::new::<L>(spec.tau)?),
+        OperatorArg::Bgk => job.run(Bgk::<T>::new(spec.tau)?),
+        OperatorArg::Trt => job.run(Trt::<T>::with_magic(spec.tau, spec.magic)?),
+        OperatorArg::Kbc => job.run(Kbc::<T>::new::<L>(spec.tau)?),
         OperatorArg::Entropic => match spec.equilibrium {
-            EquilibriumArg::Polynomial => job.run::<L, T, _>(
+            EquilibriumArg::Polynomial => job.run(
                 Entropic::<T, Polynomial>::with_equilibrium::<L>(spec.tau)?
                     .with_threshold(spec.threshold)?,
             ),
-            EquilibriumArg::Product => job.run::<L, T, _>(
+            EquilibriumArg::Product => job.run(
                 Entropic::<T, ProductForm>::with_equilibrium::<L>(spec.tau)?
                     .with_threshold(spec.threshold)?,
             ),
@@ -178,9 +247,5 @@ fn by_operator<L: Lattice, T: Real, J: Job>(spec: OperatorSpec, job: J) -> Resul
 
 /// Lower-case name of a lattice choice.
 pub fn lattice_name(l: LatticeArg) -> &'static str {
-    match l {
-        LatticeArg::D2q9 => D2Q9::NAME,
-        LatticeArg::D3q19 => D3Q19::NAME,
-        LatticeArg::D3q27 => D3Q27::NAME,
-    }
+    l.name()
 }

@@ -17,6 +17,9 @@
 pub mod bench;
 pub mod cli;
 pub mod dispatch;
+pub mod io;
+pub mod memory;
+pub mod refusal;
 pub mod report;
 pub mod run;
 pub mod scene;

@@ -1,22 +1,43 @@
 //! `conduit`: see `conduit --help`.
 //!
 //! Exit status: 0 when the case ran and passed, 1 when it ran but missed its tolerance or went
-//! unhealthy, 2 for bad input (usage errors and out-of-range values).
+//! unhealthy, 2 for bad input (usage errors and out-of-range values), 130/143 when a run was
+//! interrupted by SIGINT/SIGTERM (its outputs so far written).
 
 use std::process::ExitCode;
 
 use clap::Parser;
 use conduit_app::cli::{Cli, SCENE_CASE, execute};
+use conduit_app::io;
+use conduit_app::refusal::Refusal;
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let json = std::env::args().any(|a| a == "--json");
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            // Help and version are answers, not refusals.
+            if !e.use_stderr() {
+                io::out(&e.render().to_string());
+                return ExitCode::SUCCESS;
+            }
+            let refusal = Refusal::from_clap(&e);
+            io::err(&e.render().to_string());
+            if json {
+                io::out(&(refusal.json_line() + "\n"));
+            }
+            return ExitCode::from(2);
+        }
+    };
     let outcome = match cli.threads {
         Some(k) => match rayon::ThreadPoolBuilder::new()
             .num_threads(k as usize)
             .build()
         {
             Ok(pool) => pool.install(|| execute(&cli)),
-            Err(e) => Err(anyhow::anyhow!("cannot start {k} worker threads: {e}")),
+            Err(e) => Err(anyhow::anyhow!(
+                "--threads = {k}: cannot start the worker threads: {e}"
+            )),
         },
         None => execute(&cli),
     };
@@ -24,24 +45,30 @@ fn main() -> ExitCode {
         Ok(report) => {
             if cli.json {
                 match serde_json::to_string(&report) {
-                    Ok(line) => println!("{line}"),
+                    Ok(line) => io::out(&(line + "\n")),
                     Err(e) => {
-                        eprintln!("error: cannot encode the report: {e}");
+                        io::err(&format!("error: cannot encode the report: {e}\n"));
                         return ExitCode::from(1);
                     }
                 }
             } else if report.case != SCENE_CASE {
                 // `scene` prints the scene itself, which a user pipes into a file.
-                print!("{}", report.table());
+                io::out(&report.table());
             }
-            if report.passed {
+            if let Some(code) = report.interrupted_exit_code() {
+                ExitCode::from(code)
+            } else if report.passed {
                 ExitCode::SUCCESS
             } else {
                 ExitCode::from(1)
             }
         }
         Err(e) => {
-            eprintln!("error: {e:#}");
+            let refusal = Refusal::from_error(&e);
+            io::err(&format!("error: {}\n", refusal.message));
+            if cli.json {
+                io::out(&(refusal.json_line() + "\n"));
+            }
             ExitCode::from(2)
         }
     }

@@ -4,6 +4,8 @@ use std::collections::BTreeMap;
 
 use serde::Serialize;
 
+use crate::dispatch::{KernelArg, LatticeArg, OperatorArg, PrecisionArg};
+
 /// What every `conduit` subcommand reports (the `--json` contract: keys are never renamed).
 #[derive(Clone, Debug, Serialize)]
 pub struct Report {
@@ -43,7 +45,81 @@ pub struct Report {
     pub details: serde_json::Value,
 }
 
+/// Where a report's numbers come from: the lattice, operator, precision and code path it ran,
+/// the instruction set the SIMD path dispatched to and the worker threads. Built once, here.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Provenance {
+    /// Lattice name, e.g. `"d2q9"`.
+    pub lattice: &'static str,
+    /// Operator name, e.g. `"kbc"`.
+    pub operator: String,
+    /// Precision name, `"f32"` or `"f64"`.
+    pub precision: &'static str,
+    /// Code path, `"scalar"` or `"simd"`.
+    pub kernel: &'static str,
+    /// Instruction set of the SIMD path (`"none"` on the scalar path).
+    pub simd_level: &'static str,
+    /// Worker threads of the pool the report was computed in.
+    pub threads: usize,
+}
+
+impl Provenance {
+    /// The provenance of a run with these choices, in the current thread pool.
+    pub fn new(
+        lattice: LatticeArg,
+        operator: OperatorArg,
+        precision: PrecisionArg,
+        kernel: KernelArg,
+    ) -> Self {
+        Self {
+            lattice: lattice.name(),
+            operator: operator.name().into(),
+            precision: precision.name(),
+            kernel: lbm_core::Kernel::from(kernel).name(),
+            simd_level: match kernel {
+                KernelArg::Simd => lbm_core::lane::simd_level_name(),
+                KernelArg::Scalar => "none",
+            },
+            threads: rayon::current_num_threads(),
+        }
+    }
+
+    /// The conduit app's own runs: D2Q9, f64, SIMD path, with `operator` (a name, or a list of
+    /// names for a study).
+    pub fn conduit(operator: &str) -> Self {
+        Self {
+            operator: operator.into(),
+            ..Self::new(
+                LatticeArg::D2q9,
+                OperatorArg::Bgk,
+                PrecisionArg::F64,
+                KernelArg::Simd,
+            )
+        }
+    }
+}
+
 impl Report {
+    /// Records where the numbers come from.
+    pub fn stamp(&mut self, p: &Provenance) {
+        self.lattice = p.lattice.into();
+        self.operator = p.operator.clone();
+        self.precision = p.precision.into();
+        self.kernel = p.kernel.into();
+        self.simd_level = p.simd_level.into();
+        self.threads = p.threads;
+    }
+
+    /// The exit status of a run stopped by a signal (130 for SIGINT, 143 for SIGTERM), recorded
+    /// as `details.interrupted`.
+    pub fn interrupted_exit_code(&self) -> Option<u8> {
+        match self.details.get("interrupted").and_then(|v| v.as_str()) {
+            Some("SIGINT") => Some(130),
+            Some("SIGTERM") => Some(143),
+            _ => None,
+        }
+    }
+
     /// Sets `passed` from the tolerances: every tolerance key must name a metric that satisfies
     /// it. A key ending in `_min` is a lower bound on the metric without the suffix, `_max` an upper
     /// bound; any other key is an upper bound on the absolute value of the metric of the same name.

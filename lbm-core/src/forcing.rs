@@ -1,7 +1,44 @@
 //! Body forces, applied in the collision by the Guo et al. (2002) scheme.
 
 use crate::lane::Lane;
+use crate::lattice::Lattice;
+use crate::moments::c_dot;
 use crate::real::Real;
+
+/// The Guo et al. (2002) source of direction `i` before its relaxation factor, S_i / w_i =
+/// 3 c_i.F - 3 u.F + 9 (c_i.u)(c_i.F), with `u_dot_f3` = 3 u.F (from `collision_moments`). Every
+/// operator adds it as `(1 - omega/2) w_i S_i / w_i` at its own rate omega; written once, here.
+#[inline(always)]
+pub fn guo_source<L: Lattice, V: Lane>(
+    i: usize,
+    u: &[V; 3],
+    force: &[V; 3],
+    u_dot_f3: V,
+    zero: V,
+) -> V {
+    let cf = c_dot::<L, V>(i, force, zero);
+    let cu = c_dot::<L, V>(i, u, zero);
+    cf * V::Scalar::c(3.0) - u_dot_f3 + cu * cf * V::Scalar::c(9.0)
+}
+
+/// The Guo source of direction `i` (see [`guo_source`]) split into its parts even and odd in
+/// c_i: (9 (c_i.u)(c_i.F) - 3 u.F, 3 c_i.F), for operators that relax the two at different
+/// rates (TRT).
+#[inline(always)]
+pub fn guo_source_parts<L: Lattice, V: Lane>(
+    i: usize,
+    u: &[V; 3],
+    force: &[V; 3],
+    u_dot_f3: V,
+    zero: V,
+) -> (V, V) {
+    let cf = c_dot::<L, V>(i, force, zero);
+    let cu = c_dot::<L, V>(i, u, zero);
+    (
+        cu * cf * V::Scalar::c(9.0) - u_dot_f3,
+        cf * V::Scalar::c(3.0),
+    )
+}
 
 /// A body-force density field (force per unit volume, lattice units) acting on the fluid.
 ///

@@ -15,6 +15,7 @@
 
 use core::marker::PhantomData;
 
+use lbm_core::forcing::guo_source;
 use lbm_core::moments::{c_dot, collision_moments};
 use lbm_core::{Collision, Lane, Lattice, LbmError, Real};
 
@@ -158,9 +159,7 @@ impl<L: Lattice, T: Real> Collision<L, T> for Kbc<T> {
                 let mut post = f[i] - (s + k) * two_beta - h * gamma_beta;
                 if let Some((force, u_dot_f3)) = forcing {
                     // Guo source at the BGK rate omega = 2 beta: (1 - beta) S_i.
-                    let cf = c_dot::<L, V>(i, force, zero);
-                    let cu = c_dot::<L, V>(i, &u, zero);
-                    let src = cf * T::c(3.0) - u_dot_f3 + cu * cf * T::c(9.0);
+                    let src = guo_source::<L, V>(i, &u, force, u_dot_f3, zero);
                     post += src * ((one - beta) * T::c(L::W[i]));
                 }
                 f[i] = post;

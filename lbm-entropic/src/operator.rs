@@ -4,7 +4,8 @@
 
 use core::marker::PhantomData;
 
-use lbm_core::moments::{c_dot, collision_moments};
+use lbm_core::forcing::guo_source;
+use lbm_core::moments::collision_moments;
 use lbm_core::{Collision, Lane, Lattice, LbmError, Real};
 
 use crate::alpha::{AlphaSolver, AlphaStatus};
@@ -238,9 +239,7 @@ impl<L: Lattice, T: Real, E: EquilibriumForm> Collision<L, T> for Entropic<T, E>
             |i| {
                 let mut post = f[i] + (feq[i] - f[i]) * omega;
                 if let Some((force, u_dot_f3)) = forcing {
-                    let cf = c_dot::<L, V>(i, force, zero);
-                    let cu = c_dot::<L, V>(i, &u, zero);
-                    let s = cf * T::c(3.0) - u_dot_f3 + cu * cf * T::c(9.0);
+                    let s = guo_source::<L, V>(i, &u, force, u_dot_f3, zero);
                     post += s * source_factor * T::c(L::W[i]);
                 }
                 f[i] = post;

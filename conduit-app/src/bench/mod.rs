@@ -1,6 +1,7 @@
 //! `conduit bench`: the bare kernel on a periodic N^D box, in MLUPS; with `--scene`, a scene's
 //! stepping against that kernel on the scene's grid.
 
+pub mod command;
 pub mod median;
 pub mod scene;
 

@@ -13,9 +13,8 @@ use lbm_core::{Collision, Grid, Kernel, Lattice, Real};
 
 use super::median::{MedianInterval, median_interval};
 use super::periodic_box;
-use crate::dispatch::{Job, OperatorArg, OperatorSpec, OperatorStats};
+use crate::dispatch::{Job, OperatorSpec, OperatorStats};
 use crate::run::Run;
-use crate::scene::SceneOperator;
 
 /// Confidence level of the ratio's interval.
 pub const LEVEL: f64 = 0.9;
@@ -65,18 +64,7 @@ impl SceneBenchRun {
 
 /// The bare kernel's operator: the scene's, with its relaxation time and parameters.
 pub fn operator_spec(run: &Run) -> OperatorSpec {
-    let lattice = &run.scene().lattice;
-    let operator = match lattice.operator {
-        SceneOperator::Bgk => OperatorArg::Bgk,
-        SceneOperator::Trt => OperatorArg::Trt,
-        SceneOperator::Entropic => OperatorArg::Entropic,
-        SceneOperator::Kbc => OperatorArg::Kbc,
-    };
-    OperatorSpec {
-        magic: lattice.trt_magic,
-        threshold: lattice.entropic_threshold,
-        ..OperatorSpec::new(operator, run.derived().tau)
-    }
+    run.scene().lattice.operator_spec(run.derived().tau)
 }
 
 /// Steps per chunk: `asked`, or about 2e7 node updates, but no more than the scene has for a

@@ -6,11 +6,15 @@
 //! A scene without disks runs the bare channel. What runs is composed once at start by type
 //! (operator, coupling, effect switches); the loop calls it through one trait object per step.
 
+pub mod build;
 pub mod checkpoint;
+pub mod command;
 pub mod fluid;
+pub mod folder;
 pub mod output;
 pub mod particles;
 pub mod plot;
+pub mod signals;
 pub mod summary;
 
 use std::collections::BTreeSet;
@@ -18,15 +22,14 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use lbm_boundaries::Profile;
-use lbm_core::{Bgk, D2Q9, Trt};
-use lbm_entropic::{Entropic, Kbc, Polynomial};
-use lbm_particles::{ContactLaw, Disk, DiskCoupling, Exchange, Wall};
+use lbm_particles::Disk;
 use serde::{Deserialize, Serialize};
 
-use crate::scene::{Derived, ForceModel, Scene, SceneExchange, SceneOperator};
-use fluid::{Channel, DiskLink, FluidSide, NoDisks, Sampled, shape_of};
-use particles::{Hydro, ParticleSetup, ParticleSide};
+use crate::dispatch::OperatorArg;
+use crate::scene::{Derived, Scene};
+pub use build::{WALL_NAMES, walls};
+use fluid::{FluidSide, Sampled};
+use particles::{Hydro, ParticleSide};
 
 /// Mach number at which the health monitor stops a run.
 pub const HEALTH_MACH_LIMIT: f64 = lbm_core::health::DEFAULT_MACH_LIMIT;
@@ -50,9 +53,10 @@ pub struct Sample {
     pub omega: f64,
 }
 
-/// The start of a contact (SI units).
+/// The start of a contact between two disks or a disk and a wall (SI units): a row of
+/// `collisions.csv`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Collision {
+pub struct Contact {
     /// Model index.
     pub model: usize,
     /// Time (s).
@@ -94,7 +98,7 @@ pub struct Outcome {
     /// Trajectory samples.
     pub samples: Vec<Sample>,
     /// Contacts.
-    pub collisions: Vec<Collision>,
+    pub collisions: Vec<Contact>,
     /// Impulses applied (every sub-step of a lasting contact counts).
     pub impulses: u64,
     /// Stepping wall time (s), all models.
@@ -107,6 +111,12 @@ pub struct Outcome {
     pub failure: Option<String>,
     /// VTK files written (relative to the output folder).
     pub fields: Vec<String>,
+    /// The signal that stopped the run (`"SIGINT"`, `"SIGTERM"`), if one did.
+    #[serde(default)]
+    pub interrupted: Option<String>,
+    /// Identity of the run, kept across checkpoints: an output folder belongs to one run.
+    #[serde(default)]
+    pub run_id: String,
 }
 
 /// Run options from the command line.
@@ -120,6 +130,11 @@ pub struct Options {
     pub progress_bar: bool,
     /// Print progress at all.
     pub progress: bool,
+    /// Checkpoints kept in the output folder (older ones are removed; 0 keeps all).
+    pub keep_checkpoints: usize,
+    /// Stop cleanly on SIGINT/SIGTERM: finish the step, flush the outputs, write a last
+    /// checkpoint when checkpointing, and mark the outcome interrupted.
+    pub handle_signals: bool,
 }
 
 struct Model {
@@ -138,64 +153,6 @@ pub struct Run {
     outcome: Outcome,
     /// Phase times of the stretch before a restart.
     base: Phases,
-}
-
-fn profile(scene: &Scene, derived: &Derived) -> Profile {
-    let peak = scene.lattice.lattice_velocity;
-    Profile::new(shape_of(scene, derived.dx), peak).ramped(derived.ramp_steps)
-}
-
-fn channel<D: DiskLink>(scene: &Scene, derived: &Derived, disks: D) -> Result<Box<dyn FluidSide>> {
-    let (nx, ny, tau) = (derived.nx, derived.ny, derived.tau);
-    let p = profile(scene, derived);
-    // The channel starts filled with the inlet profile when there is no ramp (a developed start);
-    // with a ramp it starts at rest.
-    let developed = derived.ramp_steps == 0;
-    let rule = scene.inlet.boundary;
-    let outlet = scene.outlet.boundary;
-    Ok(match scene.lattice.operator {
-        SceneOperator::Bgk => Box::new(Channel::new(
-            nx,
-            ny,
-            Bgk::new(tau)?,
-            p,
-            rule,
-            outlet,
-            disks,
-            developed,
-        )?),
-        SceneOperator::Trt => Box::new(Channel::new(
-            nx,
-            ny,
-            Trt::with_magic(tau, scene.lattice.trt_magic)?,
-            p,
-            rule,
-            outlet,
-            disks,
-            developed,
-        )?),
-        SceneOperator::Entropic => Box::new(Channel::new(
-            nx,
-            ny,
-            Entropic::<f64, Polynomial>::new(tau)?
-                .with_threshold(scene.lattice.entropic_threshold)?,
-            p,
-            rule,
-            outlet,
-            disks,
-            developed,
-        )?),
-        SceneOperator::Kbc => Box::new(Channel::new(
-            nx,
-            ny,
-            Kbc::<f64>::new::<D2Q9>(tau)?,
-            p,
-            rule,
-            outlet,
-            disks,
-            developed,
-        )?),
-    })
 }
 
 /// Where a failing cell lies next to a disk (within two radii of its surface): which disk, how
@@ -225,13 +182,13 @@ fn near_disk(disks: &[Disk], cell: [usize; 3], dx: f64) -> Option<String> {
 
 /// What to change after a health failure, given the operator and whether the failing cell lies
 /// next to a disk of the resolved model with an entropic operator (`disk_limit`).
-fn health_advice(operator: SceneOperator, disk_limit: bool, derived: &Derived) -> String {
+fn health_advice(operator: OperatorArg, disk_limit: bool, derived: &Derived) -> String {
     match operator {
-        SceneOperator::Entropic | SceneOperator::Kbc if disk_limit => format!(
+        OperatorArg::Entropic | OperatorArg::Kbc if disk_limit => format!(
             "; this scene already uses an entropic operator and the resolved disk coupling is the weak point: the default scene's resolved model stops at 60-100 cells across but completes at 40-50 (README, \"Not yet robust\"), so raising lattice.cells_across (now {}) may not help; fewer cells across, or particles.force_models = [\"explicit\"], may",
             derived.ny
         ),
-        SceneOperator::Entropic | SceneOperator::Kbc => format!(
+        OperatorArg::Entropic | OperatorArg::Kbc => format!(
             "; this scene already uses an entropic operator: raise lattice.cells_across (now {}) so that tau - 1/2 = {:.1e} grows with the resolution",
             derived.ny,
             derived.tau - 0.5
@@ -240,114 +197,7 @@ fn health_advice(operator: SceneOperator, disk_limit: bool, derived: &Derived) -
     }
 }
 
-/// Wall names, in the order of [`walls`].
-pub const WALL_NAMES: [&str; 4] = ["inlet-screen", "outlet-screen", "bed", "roof"];
-
-/// The walls the disks collide with: the bed and the roof, and screens one cell inside the open
-/// ends that hold the disks in the conduit while the fluid passes.
-pub fn walls(nx: usize, ny: usize) -> Vec<Wall> {
-    let mut w = Wall::box_walls(nx as f64, ny as f64).to_vec();
-    w[0].point = [1.0, 0.0];
-    w[1].point = [nx as f64 - 1.0, 0.0];
-    w
-}
-
 impl Run {
-    /// Sets up every model of `scene`.
-    pub fn new(scene: Scene) -> Result<Self> {
-        let derived = scene.derive()?;
-        let dx = derived.dx;
-        let disks: Vec<Disk> = scene
-            .particles
-            .disk
-            .iter()
-            .map(|d| {
-                Disk::at_rest(
-                    [d.x / dx, d.y / dx],
-                    d.radius / dx,
-                    scene.particles.density / scene.fluid.density,
-                )
-            })
-            .collect();
-        let setup = ParticleSetup {
-            disks: disks.clone(),
-            walls: walls(derived.nx, derived.ny),
-            gravity: [0.0, -derived.lattice_gravity],
-            law: ContactLaw {
-                restitution: scene.particles.restitution,
-                friction: scene.particles.friction,
-            },
-            drag: scene.particles.drag_law,
-            lift_coefficient: scene.particles.lift_coefficient,
-            added_mass_coefficient: scene.particles.added_mass_coefficient,
-            viscosity: derived.lattice_viscosity,
-        };
-        let mut models = Vec::new();
-        let mut names = Vec::new();
-        if disks.is_empty() {
-            models.push(Model {
-                fluid: channel(&scene, &derived, NoDisks)?,
-                particles: None,
-                resolved: false,
-                particle_seconds: 0.0,
-                contacts: BTreeSet::new(),
-            });
-            names.push("fluid".to_string());
-        } else {
-            for &m in &scene.particles.force_models {
-                let (fluid, side, resolved) = match m {
-                    ForceModel::Resolved => {
-                        let exchange = match scene.particles.exchange {
-                            SceneExchange::GalileanInvariant => Exchange::GalileanInvariant,
-                            SceneExchange::Ladd => Exchange::Ladd,
-                        };
-                        let coupling = DiskCoupling::new(derived.nx, derived.ny, disks.clone())
-                            .with_exchange(exchange);
-                        (
-                            channel(&scene, &derived, coupling)?,
-                            particles::resolved(&setup, scene.effects),
-                            true,
-                        )
-                    }
-                    ForceModel::Explicit => (
-                        channel(&scene, &derived, NoDisks)?,
-                        particles::explicit(&setup, scene.effects),
-                        false,
-                    ),
-                };
-                models.push(Model {
-                    fluid,
-                    particles: Some(side),
-                    resolved,
-                    particle_seconds: 0.0,
-                    contacts: BTreeSet::new(),
-                });
-                names.push(m.name().to_string());
-            }
-        }
-        let outcome = Outcome {
-            entropic: vec![None; models.len()],
-            models: names,
-            steps: 0,
-            samples: Vec::new(),
-            collisions: Vec::new(),
-            impulses: 0,
-            wall_seconds: 0.0,
-            phases: Phases::default(),
-            failure: None,
-            fields: Vec::new(),
-        };
-        let mut run = Self {
-            scene,
-            derived,
-            models,
-            outcome,
-            base: Phases::default(),
-        };
-        run.record_samples();
-        Ok(run)
-    }
-
     /// The scene.
     pub fn scene(&self) -> &Scene {
         &self.scene
@@ -449,7 +299,7 @@ impl Run {
                         ("particle-wall", name, pt)
                     }
                 };
-                self.outcome.collisions.push(Collision {
+                self.outcome.collisions.push(Contact {
                     model: m,
                     time,
                     kind: kind.to_string(),
@@ -472,6 +322,10 @@ impl Run {
             self.record_samples();
         }
         if step.is_multiple_of(self.derived.health_every) || step == total {
+            if let Some(f) = self.particle_failure() {
+                self.outcome.failure = Some(f);
+                return;
+            }
             for (m, model) in self.models.iter().enumerate() {
                 if let Err(e) = model.fluid.health(HEALTH_MACH_LIMIT) {
                     let near = model
@@ -484,7 +338,7 @@ impl Run {
                     // says what does.
                     let disk_limit = model.resolved
                         && near.is_some()
-                        && matches!(operator, SceneOperator::Entropic | SceneOperator::Kbc);
+                        && matches!(operator, OperatorArg::Entropic | OperatorArg::Kbc);
                     let advice = health_advice(operator, disk_limit, &self.derived);
                     let finding = if disk_limit {
                         e.finding()
@@ -503,6 +357,32 @@ impl Run {
         }
     }
 
+    /// The first disk of any model whose position, velocity or angular velocity is not finite.
+    fn particle_failure(&self) -> Option<String> {
+        for (m, model) in self.models.iter().enumerate() {
+            let Some(p) = &model.particles else { continue };
+            for (k, d) in p.disks().iter().enumerate() {
+                let what = if !(d.center[0].is_finite() && d.center[1].is_finite()) {
+                    "position"
+                } else if !(d.velocity[0].is_finite() && d.velocity[1].is_finite()) {
+                    "velocity"
+                } else if !d.omega.is_finite() {
+                    "angular velocity"
+                } else {
+                    continue;
+                };
+                return Some(format!(
+                    "model {}: disk {k}: its {what} is not finite at step {} (time {:.4} s); the {} force model left its range: check fluid.viscosity, particles.density and the disk sizes against the grid",
+                    self.outcome.models[m],
+                    self.outcome.steps,
+                    self.outcome.steps as f64 * self.derived.dt,
+                    self.outcome.models[m],
+                ));
+            }
+        }
+        None
+    }
+
     /// Advances every model by `steps` steps with the samples and health checks of a run but no
     /// output (what `conduit bench --scene` times); stops at the first health failure.
     pub fn advance_monitored(&mut self, steps: u64) -> Result<()> {
@@ -516,36 +396,70 @@ impl Run {
         Ok(())
     }
 
-    /// Runs to the scene's end (or the first unhealthy state), writing into `out` as it goes.
+    /// Runs to the scene's end (or the first unhealthy state, or a signal), writing into `out` as
+    /// it goes: samples and contacts appended to the CSVs, fields, checkpoints. A failure to write
+    /// stops the run with what it computed kept in the outcome, and is returned.
     pub fn run_to_end(&mut self, options: &Options) -> Result<()> {
         let total = self.derived.steps;
+        let signal = if options.handle_signals {
+            Some(signals::Watch::install()?)
+        } else {
+            None
+        };
+        let mut sink = match &options.out {
+            Some(out) => Some(output::CsvSink::create(out, &self.outcome)?),
+            None => None,
+        };
         let progress = output::Progress::new(total, self.outcome.steps, options);
         let start = Instant::now();
         let stepping_before = self.outcome.wall_seconds;
         let mut output_seconds = 0.0;
+        let mut write_error = None;
         while self.outcome.steps < total {
             self.step();
             self.monitor();
             let step = self.outcome.steps;
             let t_out = Instant::now();
+            let interrupted = signal.as_ref().and_then(|s| s.received());
+            if let Some(name) = interrupted {
+                self.outcome.interrupted = Some(name.to_string());
+            }
             if let Some(out) = &options.out {
-                if self.derived.field_every > 0 && step.is_multiple_of(self.derived.field_every) {
-                    self.write_fields(out)?;
-                }
-                if let Some(every) = options.checkpoint_every
-                    && step.is_multiple_of(every)
-                    && step < total
-                    && self.outcome.failure.is_none()
-                {
-                    self.outcome.wall_seconds =
-                        stepping_before + start.elapsed().as_secs_f64() - output_seconds;
-                    self.collect_phases();
-                    checkpoint::write(self, &out.join(checkpoint::file_name(step)))?;
+                let last = interrupted.is_some() || self.outcome.failure.is_some();
+                let flush_due = last || step.is_multiple_of(self.derived.health_every);
+                let written = (|| -> Result<()> {
+                    if let Some(sink) = sink.as_mut() {
+                        sink.append(&self.outcome)?;
+                        if flush_due {
+                            sink.flush()?;
+                        }
+                    }
+                    if self.derived.field_every > 0 && step.is_multiple_of(self.derived.field_every)
+                    {
+                        self.write_fields(out)?;
+                    }
+                    if let Some(every) = options.checkpoint_every
+                        && step < total
+                        && self.outcome.failure.is_none()
+                        && (step.is_multiple_of(every) || interrupted.is_some())
+                    {
+                        self.outcome.wall_seconds =
+                            stepping_before + start.elapsed().as_secs_f64() - output_seconds;
+                        self.collect_phases();
+                        checkpoint::write(self, &out.join(checkpoint::file_name(step)))?;
+                        if options.keep_checkpoints > 0 {
+                            checkpoint::prune(out, options.keep_checkpoints)?;
+                        }
+                    }
+                    Ok(())
+                })();
+                if let Err(e) = written {
+                    write_error = Some(e);
                 }
             }
             output_seconds += t_out.elapsed().as_secs_f64();
             progress.set(step);
-            if self.outcome.failure.is_some() {
+            if self.outcome.failure.is_some() || interrupted.is_some() || write_error.is_some() {
                 break;
             }
         }
@@ -554,7 +468,19 @@ impl Run {
         self.outcome.wall_seconds = stepping_before + elapsed - output_seconds;
         self.outcome.phases.output += output_seconds;
         self.collect_phases();
-        Ok(())
+        if let Some(sink) = sink.as_mut()
+            && write_error.is_none()
+        {
+            sink.append(&self.outcome)?;
+            sink.flush()?;
+        }
+        match write_error {
+            Some(e) => Err(e.context(format!(
+                "the run stopped at step {} because an output could not be written",
+                self.outcome.steps
+            ))),
+            None => Ok(()),
+        }
     }
 
     /// Phase times (this process's stretch plus the one before a restart) and entropic
@@ -629,14 +555,14 @@ mod tests {
     #[test]
     fn advice_after_a_failure_fits_the_operator_and_the_place() {
         let derived = Scene::default().derive().expect("the default scene");
-        let bgk = health_advice(SceneOperator::Bgk, true, &derived);
+        let bgk = health_advice(OperatorArg::Bgk, true, &derived);
         assert!(bgk.contains("lattice.operator = \"kbc\""), "{bgk}");
-        let refine = health_advice(SceneOperator::Kbc, false, &derived);
+        let refine = health_advice(OperatorArg::Kbc, false, &derived);
         assert!(
             refine.contains("raise lattice.cells_across (now 50)"),
             "{refine}"
         );
-        let disk = health_advice(SceneOperator::Entropic, true, &derived);
+        let disk = health_advice(OperatorArg::Entropic, true, &derived);
         assert!(
             disk.contains("may not help") && disk.contains("\"explicit\""),
             "{disk}"

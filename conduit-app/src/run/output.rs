@@ -58,7 +58,11 @@ pub struct Progress {
     total: u64,
     lines: bool,
     next_line: std::cell::Cell<u64>,
+    last_line: std::cell::Cell<std::time::Instant>,
 }
+
+/// Longest quiet stretch of a run printing progress lines (s): a long run says it is alive.
+pub const PROGRESS_LINE_SECONDS: f64 = 60.0;
 
 impl Progress {
     /// Progress over `total` steps, `done` of them already done.
@@ -80,6 +84,7 @@ impl Progress {
             total,
             lines: options.progress && !tty,
             next_line: std::cell::Cell::new(done + total.div_ceil(10)),
+            last_line: std::cell::Cell::new(std::time::Instant::now()),
         }
     }
 
@@ -89,8 +94,13 @@ impl Progress {
             if step.is_multiple_of(64) || step == self.total {
                 bar.set_position(step);
             }
-        } else if self.lines && step >= self.next_line.get() {
-            eprintln!(
+        } else if self.lines
+            && (step >= self.next_line.get()
+                || (step.is_multiple_of(64)
+                    && self.last_line.get().elapsed().as_secs_f64() > PROGRESS_LINE_SECONDS))
+        {
+            self.last_line.set(std::time::Instant::now());
+            crate::errln!(
                 "step {step}/{} ({:.0}%)",
                 self.total,
                 100.0 * step as f64 / self.total as f64
@@ -113,27 +123,50 @@ fn create(path: &Path) -> Result<BufWriter<std::fs::File>> {
     Ok(BufWriter::new(f))
 }
 
+/// Header of `trajectories.csv`.
+pub const TRAJECTORIES_HEADER: &str =
+    "model,particle,step,time_s,x_m,y_m,vx_m_s,vy_m_s,omega_rad_s";
+/// Header of `collisions.csv`.
+pub const COLLISIONS_HEADER: &str =
+    "model,time_s,kind,particle,other,x_m,y_m,normal_impulse_n_s_per_m";
+
+fn write_sample(w: &mut impl Write, outcome: &Outcome, s: &super::Sample) -> std::io::Result<()> {
+    writeln!(
+        w,
+        "{},{},{},{:e},{:e},{:e},{:e},{:e},{:e}",
+        outcome.models[s.model],
+        s.particle,
+        s.step,
+        s.time,
+        s.position[0],
+        s.position[1],
+        s.velocity[0],
+        s.velocity[1],
+        s.omega
+    )
+}
+
+fn write_contact(w: &mut impl Write, outcome: &Outcome, c: &super::Contact) -> std::io::Result<()> {
+    writeln!(
+        w,
+        "{},{:e},{},{},{},{:e},{:e},{:e}",
+        outcome.models[c.model],
+        c.time,
+        c.kind,
+        c.particle,
+        c.other,
+        c.point[0],
+        c.point[1],
+        c.normal_impulse
+    )
+}
+
 /// `trajectories.csv`: `model,particle,step,time_s,x_m,y_m,vx_m_s,vy_m_s,omega_rad_s`.
 pub fn write_trajectories(path: &Path, outcome: &Outcome) -> Result<()> {
     let mut w = create(path)?;
-    writeln!(
-        w,
-        "model,particle,step,time_s,x_m,y_m,vx_m_s,vy_m_s,omega_rad_s"
-    )?;
+    writeln!(w, "{TRAJECTORIES_HEADER}")?;
     for s in &outcome.samples {
-        writeln!(
-            w,
-            "{},{},{},{:e},{:e},{:e},{:e},{:e},{:e}",
-            outcome.models[s.model],
-            s.particle,
-            s.step,
-            s.time,
-            s.position[0],
-            s.position[1],
-            s.velocity[0],
-            s.velocity[1],
-            s.omega
-        )?;
+        write_sample(&mut w, outcome, s)?;
     }
     w.flush()?;
     Ok(())
@@ -142,26 +175,74 @@ pub fn write_trajectories(path: &Path, outcome: &Outcome) -> Result<()> {
 /// `collisions.csv`: `model,time_s,kind,particle,other,x_m,y_m,normal_impulse_n_s_per_m`.
 pub fn write_collisions(path: &Path, outcome: &Outcome) -> Result<()> {
     let mut w = create(path)?;
-    writeln!(
-        w,
-        "model,time_s,kind,particle,other,x_m,y_m,normal_impulse_n_s_per_m"
-    )?;
+    writeln!(w, "{COLLISIONS_HEADER}")?;
     for c in &outcome.collisions {
-        writeln!(
-            w,
-            "{},{:e},{},{},{},{:e},{:e},{:e}",
-            outcome.models[c.model],
-            c.time,
-            c.kind,
-            c.particle,
-            c.other,
-            c.point[0],
-            c.point[1],
-            c.normal_impulse
-        )?;
+        write_contact(&mut w, outcome, c)?;
     }
     w.flush()?;
     Ok(())
+}
+
+/// `trajectories.csv` and `collisions.csv` written as the run goes: every sample and contact is
+/// appended once and the files are flushed at each health check, so a run that is stopped keeps
+/// what it computed.
+pub struct CsvSink {
+    trajectories: BufWriter<std::fs::File>,
+    collisions: BufWriter<std::fs::File>,
+    trajectories_path: std::path::PathBuf,
+    collisions_path: std::path::PathBuf,
+    samples: usize,
+    contacts: usize,
+}
+
+impl CsvSink {
+    /// Creates both files in `out` with every row `outcome` holds so far (a resumed run starts
+    /// from its checkpoint's rows, so rows written after the checkpoint are replaced).
+    pub fn create(out: &Path, outcome: &Outcome) -> Result<Self> {
+        let trajectories_path = out.join("trajectories.csv");
+        let collisions_path = out.join("collisions.csv");
+        let mut sink = Self {
+            trajectories: create(&trajectories_path)?,
+            collisions: create(&collisions_path)?,
+            trajectories_path,
+            collisions_path,
+            samples: 0,
+            contacts: 0,
+        };
+        writeln!(sink.trajectories, "{TRAJECTORIES_HEADER}")
+            .with_context(|| format!("cannot write {}", sink.trajectories_path.display()))?;
+        writeln!(sink.collisions, "{COLLISIONS_HEADER}")
+            .with_context(|| format!("cannot write {}", sink.collisions_path.display()))?;
+        sink.append(outcome)?;
+        sink.flush()?;
+        Ok(sink)
+    }
+
+    /// Appends the samples and contacts recorded since the last call.
+    pub fn append(&mut self, outcome: &Outcome) -> Result<()> {
+        for s in &outcome.samples[self.samples..] {
+            write_sample(&mut self.trajectories, outcome, s)
+                .with_context(|| format!("cannot write {}", self.trajectories_path.display()))?;
+        }
+        self.samples = outcome.samples.len();
+        for c in &outcome.collisions[self.contacts..] {
+            write_contact(&mut self.collisions, outcome, c)
+                .with_context(|| format!("cannot write {}", self.collisions_path.display()))?;
+        }
+        self.contacts = outcome.collisions.len();
+        Ok(())
+    }
+
+    /// Pushes what is buffered to the files.
+    pub fn flush(&mut self) -> Result<()> {
+        self.trajectories
+            .flush()
+            .with_context(|| format!("cannot write {}", self.trajectories_path.display()))?;
+        self.collisions
+            .flush()
+            .with_context(|| format!("cannot write {}", self.collisions_path.display()))?;
+        Ok(())
+    }
 }
 
 /// Density (kg/m^3), velocity (m/s) and disk coverage of every cell as VTK image data (ASCII),
@@ -243,7 +324,13 @@ pub fn trajectory_difference(outcome: &Outcome, a: usize, b: usize) -> Vec<serde
             let d = ((p[0] - s.position[0]).powi(2) + (p[1] - s.position[1]).powi(2)).sqrt();
             let e = per.entry(s.particle).or_insert((0.0, 0.0, 0));
             e.0 += d;
-            e.1 = f64::max(e.1, d);
+            // A non-finite position must show as such, never as a distance of 0 (f64::max
+            // would drop the NaN).
+            e.1 = if d.is_nan() || e.1.is_nan() {
+                f64::NAN
+            } else {
+                e.1.max(d)
+            };
             e.2 += 1;
         }
     }

@@ -9,7 +9,7 @@ use serde_json::{Value, json};
 
 use super::output::{inside_conduit, trajectory_difference, write_collisions, write_trajectories};
 use super::{Run, plot};
-use crate::report::Report;
+use crate::report::{Provenance, Report};
 
 /// The lattice parameters a user checks before a run, one line each.
 pub fn describe(run: &Run) -> String {
@@ -110,6 +110,8 @@ pub fn summary(run: &Run) -> Value {
         "inside_conduit": inside_conduit(o, run.scene()),
         "stable": o.failure.is_none(),
         "failure": o.failure,
+        "interrupted": o.interrupted,
+        "run_id": o.run_id,
         "trajectory_difference": differences,
         "fields": o.fields,
     })
@@ -119,13 +121,27 @@ pub fn summary(run: &Run) -> Value {
 pub fn write_all(run: &mut Run, out: &Path) -> Result<()> {
     let start = Instant::now();
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    // The run loop streams the CSVs; written again here from the outcome, they are complete
+    // even where the loop stopped on an output error.
     write_trajectories(&out.join("trajectories.csv"), run.outcome())?;
     write_collisions(&out.join("collisions.csv"), run.outcome())?;
-    if !run.scene().particles.disk.is_empty() {
-        plot::draw(&out.join("trajectories.png"), run.outcome(), run.scene())?;
+    // A picture is not worth losing the summary over: a plotting failure is reported in it.
+    let mut plot_error = None;
+    if !run.scene().particles.disk.is_empty()
+        && let Err(e) = plot::draw(&out.join("trajectories.png"), run.outcome(), run.scene())
+    {
+        plot_error = Some(format!("{e:#}"));
     }
     run.add_output_seconds(start.elapsed().as_secs_f64());
-    let text = serde_json::to_string_pretty(&summary(run))?;
+    let mut value = summary(run);
+    // Only files that exist are listed.
+    if let Some(fields) = value["fields"].as_array_mut() {
+        fields.retain(|f| f.as_str().is_some_and(|f| out.join(f).exists()));
+    }
+    if let Some(e) = plot_error {
+        value["plot_error"] = e.into();
+    }
+    let text = serde_json::to_string_pretty(&value)?;
     std::fs::write(out.join("summary.json"), text + "\n")
         .with_context(|| format!("cannot write {}", out.join("summary.json").display()))?;
     Ok(())
@@ -133,28 +149,34 @@ pub fn write_all(run: &mut Run, out: &Path) -> Result<()> {
 
 /// The `--json` report of a run: the summary as details; passed when the run stayed healthy and
 /// every disk inside the conduit.
-pub fn report(run: &Run, threads: usize) -> Report {
+pub fn report(run: &Run) -> Report {
     let s = summary(run);
     let o = run.outcome();
     let mut error = BTreeMap::new();
     if let Some(per) = s["trajectory_difference"]["per_particle"].as_array() {
-        let mean = per
-            .iter()
-            .filter_map(|p| p["mean_distance_m"].as_f64())
-            .fold(0.0, f64::max);
-        let max = per
-            .iter()
-            .filter_map(|p| p["max_distance_m"].as_f64())
-            .fold(0.0, f64::max);
+        // A missing (non-finite, written as null) distance makes the figure NaN, never 0.
+        let largest = |key: &str| {
+            per.iter()
+                .map(|p| p[key].as_f64().unwrap_or(f64::NAN))
+                .fold(0.0, |a: f64, b: f64| {
+                    if a.is_nan() || b.is_nan() {
+                        f64::NAN
+                    } else {
+                        a.max(b)
+                    }
+                })
+        };
+        let mean = largest("mean_distance_m");
+        let max = largest("max_distance_m");
         error.insert("trajectory_difference_mean_m".to_string(), mean);
         error.insert("trajectory_difference_max_m".to_string(), max);
     }
     let stable = o.failure.is_none();
-    Report {
+    let mut report = Report {
         case: "conduit".into(),
-        lattice: "d2q9".into(),
-        operator: run.scene().lattice.operator.name().into(),
-        precision: "f64".into(),
+        lattice: String::new(),
+        operator: String::new(),
+        precision: String::new(),
         n: run.derived().ny,
         steps: o.steps,
         wall_seconds: o.wall_seconds,
@@ -163,10 +185,12 @@ pub fn report(run: &Run, threads: usize) -> Report {
         error,
         reference: "none: the force models are compared with each other (Dolansky's Fig. 1)".into(),
         tolerance: BTreeMap::new(),
-        passed: stable && s["inside_conduit"].as_bool().unwrap_or(false),
-        kernel: "simd".into(),
-        simd_level: lbm_core::lane::simd_level_name().into(),
-        threads,
+        passed: stable && o.interrupted.is_none() && s["inside_conduit"].as_bool().unwrap_or(false),
+        kernel: String::new(),
+        simd_level: String::new(),
+        threads: 0,
         details: s,
-    }
+    };
+    report.stamp(&Provenance::conduit(run.scene().lattice.operator.name()));
+    report
 }

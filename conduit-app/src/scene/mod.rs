@@ -10,13 +10,21 @@ use serde::{Deserialize, Serialize};
 
 use lbm_core::units::{MACH_LIMIT, Units};
 
+use crate::dispatch::{OperatorArg, OperatorSpec};
+
 /// The default scene, with comments.
 pub const DEFAULT_SCENE: &str = include_str!("default.toml");
+
+pub mod read;
 
 /// Smallest disk radius the resolved coupling accepts, in cells.
 pub const MIN_CELLS_PER_RADIUS: f64 = 2.0;
 /// Fewest cells across the conduit.
 pub const MIN_CELLS_ACROSS: usize = 8;
+/// Most cells of a scene's grid.
+pub const MAX_CELLS: u64 = 400_000_000;
+/// Most steps a scene may ask for (beyond this the step and sample counters lose meaning).
+pub const MAX_STEPS: f64 = 1e15;
 /// Most disks in a scene (the paper's "up to ten" is a default, not a limit: this guards memory).
 pub const MAX_DISKS: usize = 10_000;
 
@@ -128,44 +136,6 @@ pub struct Outlet {
     pub boundary: OutletRule,
 }
 
-/// Collision operator of a scene.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum SceneOperator {
-    /// BGK.
-    Bgk,
-    /// TRT.
-    Trt,
-    /// Entropic (Karlin's alpha from the entropy equality at nodes past the threshold).
-    Entropic,
-    /// KBC entropic multi-relaxation (closed-form entropic stabiliser of the higher moments).
-    Kbc,
-}
-
-impl SceneOperator {
-    /// Lower-case name.
-    pub fn name(self) -> &'static str {
-        match self {
-            SceneOperator::Bgk => "bgk",
-            SceneOperator::Trt => "trt",
-            SceneOperator::Entropic => "entropic",
-            SceneOperator::Kbc => "kbc",
-        }
-    }
-}
-
-impl From<crate::dispatch::OperatorArg> for SceneOperator {
-    fn from(o: crate::dispatch::OperatorArg) -> Self {
-        use crate::dispatch::OperatorArg;
-        match o {
-            OperatorArg::Bgk => SceneOperator::Bgk,
-            OperatorArg::Trt => SceneOperator::Trt,
-            OperatorArg::Entropic => SceneOperator::Entropic,
-            OperatorArg::Kbc => SceneOperator::Kbc,
-        }
-    }
-}
-
 /// Lattice parameters.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -175,11 +145,23 @@ pub struct LatticeSpec {
     /// Peak inlet velocity in lattice units.
     pub lattice_velocity: f64,
     /// Collision operator.
-    pub operator: SceneOperator,
+    pub operator: OperatorArg,
     /// Entropic selectivity threshold.
     pub entropic_threshold: f64,
     /// TRT magic parameter.
     pub trt_magic: f64,
+}
+
+impl LatticeSpec {
+    /// The scene's operator with its parameters at relaxation time `tau` (polynomial
+    /// equilibrium for the entropic one).
+    pub fn operator_spec(&self, tau: f64) -> OperatorSpec {
+        OperatorSpec {
+            magic: self.trt_magic,
+            threshold: self.entropic_threshold,
+            ..OperatorSpec::new(self.operator, tau)
+        }
+    }
 }
 
 /// Run length and output intervals.
@@ -350,38 +332,19 @@ fn non_negative(key: &str, v: f64, unit: &str) -> Result<()> {
     Ok(())
 }
 
-/// Merges `user` into `base`: tables recursively, every other value replaces.
-fn merge(base: &mut toml::Value, user: toml::Value) {
-    match (base, user) {
-        (toml::Value::Table(b), toml::Value::Table(u)) => {
-            for (k, v) in u {
-                match b.get_mut(&k) {
-                    Some(slot) => merge(slot, v),
-                    None => {
-                        b.insert(k, v);
-                    }
-                }
-            }
-        }
-        (slot, v) => *slot = v,
-    }
-}
-
 impl Scene {
-    /// Parses a scene: keys it leaves out take the default scene's values; unknown keys are errors.
+    /// Parses and checks a scene: keys it leaves out take the default scene's values; unknown
+    /// keys, values of the wrong type and values out of range are errors naming the line, the key
+    /// and the allowed range.
     pub fn from_toml(text: &str) -> Result<Self> {
-        let user: toml::Value = toml::from_str(text).context("the scene is not valid TOML")?;
-        let mut full: toml::Value =
-            toml::from_str(DEFAULT_SCENE).expect("the embedded default scene parses");
-        // A user's disk list replaces the default one; other tables merge key by key.
-        if let Some(particles) = user.get("particles").and_then(|p| p.as_table())
-            && particles.contains_key("disk")
-            && let Some(t) = full.get_mut("particles").and_then(|p| p.as_table_mut())
-        {
-            t.remove("disk");
+        let (scene, lines) = read::parse(text)?;
+        if let Err(e) = scene.derive() {
+            let message = format!("{e:#}");
+            let place = crate::refusal::key_in(&message)
+                .map(|key| format!(" ({})", read::place(&lines, &key)))
+                .unwrap_or_default();
+            bail!("{message}{place}");
         }
-        merge(&mut full, user);
-        let scene: Scene = full.try_into().context("invalid scene")?;
         Ok(scene)
     }
 
@@ -440,46 +403,67 @@ impl Scene {
             l.lattice_velocity,
         )
         .map_err(|e| {
+            // tau - 1/2 = 3 nu dt / dx^2 = 3 viscosity lattice_velocity cells_across / (max_velocity
+            // height): the viscosity is named first, the grid keys are the other remedies.
             anyhow::anyhow!(
-                "lattice.cells_across = {} with lattice.lattice_velocity = {}: {e}; raise lattice.lattice_velocity or lower lattice.cells_across",
+                "fluid.viscosity = {:e} m^2/s is out of range for this lattice: with inlet.max_velocity = {} m/s, lattice.cells_across = {} and lattice.lattice_velocity = {} it gives {e}; the lattice viscosity nu dt/dx^2 = viscosity x lattice_velocity x cells_across / (max_velocity x height) must stay > 0: raise fluid.viscosity, lattice.cells_across or lattice.lattice_velocity",
+                f.viscosity,
+                i.max_velocity,
                 l.cells_across,
                 l.lattice_velocity
             )
         })?;
         let (dx, dt) = (units.dx, units.dt);
-        let nx = (c.length / dx).round() as usize;
+        let cells_long = c.length / dx;
+        ensure!(
+            cells_long * l.cells_across as f64 <= MAX_CELLS as f64,
+            "conduit.length = {} m is out of range for lattice.cells_across = {}: the grid would be {cells_long:.3e} x {} cells, at most {MAX_CELLS:.0e} cells in all (conduit.length <= {:.4e} m)",
+            c.length,
+            l.cells_across,
+            l.cells_across,
+            MAX_CELLS as f64 / l.cells_across as f64 * dx
+        );
+        let nx = cells_long.round() as usize;
         ensure!(
             nx >= MIN_CELLS_ACROSS,
-            "conduit.length = {} m is {nx} cells long: at least {MIN_CELLS_ACROSS} cells",
-            c.length
-        );
-        ensure!(
-            (nx as u128) * (l.cells_across as u128) <= 400_000_000,
-            "the grid {nx} x {} is too large (at most 4e8 cells)",
-            l.cells_across
+            "conduit.length = {} m is {nx} cells long, out of range: at least {MIN_CELLS_ACROSS} cells (conduit.length >= {:.4e} m)",
+            c.length,
+            MIN_CELLS_ACROSS as f64 * dx
         );
         let r = &self.run;
         positive("run.duration", r.duration, "s")?;
         positive("run.trajectory_interval", r.trajectory_interval, "s")?;
         positive("run.health_interval", r.health_interval, "s")?;
         non_negative("run.field_interval", r.field_interval, "s (0: no fields)")?;
+        let steps_wanted = r.duration / dt;
+        ensure!(
+            steps_wanted <= MAX_STEPS,
+            "run.duration = {} s is out of range: it is {steps_wanted:.3e} steps of dt = {dt:.3e} s, at most {MAX_STEPS:.0e}",
+            r.duration
+        );
         let steps = units.steps_for(r.duration).max(1);
         let every = |t: f64| units.steps_for(t).max(1);
         self.check_particles(c, f, dx)?;
         let cells_per_radius = self.particles.disk.iter().map(|d| d.radius / dx).collect();
-        // The generic near-1/2 warning is about BGK-like operators; the entropic ones are the fix.
-        let stabilised = matches!(l.operator, SceneOperator::Entropic | SceneOperator::Kbc);
+        // The near-1/2 warning depends on the operator: the entropic ones are the remedy.
         let mut warnings: Vec<String> = units
             .warnings
             .iter()
-            .filter(|w| !(stabilised && w.starts_with("relaxation time tau")))
+            .filter(|w| !w.starts_with("relaxation time tau"))
             .cloned()
             .collect();
-        if l.operator == SceneOperator::Bgk && units.tau < lbm_core::units::TAU_WARN {
-            warnings.push(format!(
-                "BGK at tau = {:.5}: expect the health monitor to stop the run; use lattice.operator = \"kbc\" (entropic) or raise lattice.cells_across",
-                units.tau
-            ));
+        if units.tau < lbm_core::units::TAU_WARN {
+            match l.operator {
+                OperatorArg::Bgk => warnings.push(format!(
+                    "BGK at tau = {:.5}: expect the health monitor to stop the run; use lattice.operator = \"kbc\" (entropic) or raise lattice.cells_across",
+                    units.tau
+                )),
+                OperatorArg::Trt => warnings.push(format!(
+                    "TRT at tau = {:.5}: close to 1/2 TRT may be unstable; use lattice.operator = \"kbc\" (entropic) or raise lattice.cells_across",
+                    units.tau
+                )),
+                OperatorArg::Entropic | OperatorArg::Kbc => {}
+            }
         }
         Ok(Derived {
             dx,
@@ -563,6 +547,13 @@ impl Scene {
                 d.radius,
                 (MIN_CELLS_PER_RADIUS * c.height / d.radius).ceil(),
                 MIN_CELLS_PER_RADIUS * dx
+            );
+            let largest = 0.5 * c.height - margin;
+            ensure!(
+                d.radius <= largest,
+                "{key}.radius = {} m is out of range: at most {largest:.4e} m (half of conduit.height = {} m less one cell: the disk must fit across the conduit with a cell to spare)",
+                d.radius,
+                c.height
             );
             let (lo_y, hi_y) = (d.radius + margin, c.height - d.radius - margin);
             ensure!(

@@ -1,13 +1,13 @@
-//! The validation cases of a study: each combination runs as the `conduit validate` command a user
-//! would type, so the study measures exactly what that command reports.
+//! The validation cases of a study: each combination runs through the case's own `execute`, with
+//! the options a user would give `conduit validate`, so the study measures exactly what that
+//! command reports.
 
 use anyhow::{Context, Result, bail};
-use clap::Parser;
 
 use super::Row;
-use crate::cli::{Cli, execute};
+use crate::dispatch::{OperatorArg, PrecisionArg};
 use crate::report::Report;
-use crate::validate::cylinder;
+use crate::validate::{OperatorArgs, cavity, cylinder, poiseuille, taylor_green};
 
 /// Cases with a reference that `conduit study` sweeps.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -41,6 +41,9 @@ impl StudyCase {
     }
 }
 
+/// Relaxation time of the taylor-green and poiseuille sweeps unless `--tau` is given.
+pub const STUDY_TAU: f64 = 0.8;
+
 /// The sweep of one validation case.
 #[derive(Clone, Debug)]
 pub struct Sweep {
@@ -48,10 +51,10 @@ pub struct Sweep {
     pub case: StudyCase,
     /// Resolutions.
     pub ns: Vec<usize>,
-    /// Operators (`bgk`, `trt`, `entropic`, `kbc`).
-    pub operators: Vec<String>,
-    /// Precisions (`f32`, `f64`).
-    pub precisions: Vec<String>,
+    /// Operators.
+    pub operators: Vec<OperatorArg>,
+    /// Precisions.
+    pub precisions: Vec<PrecisionArg>,
     /// Relaxation time (taylor-green, poiseuille).
     pub tau: Option<f64>,
     /// Reynolds number (cavity).
@@ -61,57 +64,67 @@ pub struct Sweep {
 }
 
 /// Default resolutions, operators and precisions of a case (`quick`: the CI-sized sweep).
-pub fn defaults(
-    case: StudyCase,
-    quick: bool,
-) -> (Vec<usize>, Vec<&'static str>, Vec<&'static str>) {
-    let all_ops = vec!["bgk", "trt", "entropic"];
-    let both = vec!["f32", "f64"];
+pub fn defaults(case: StudyCase, quick: bool) -> (Vec<usize>, Vec<OperatorArg>, Vec<PrecisionArg>) {
+    use OperatorArg::{Bgk, Entropic, Trt};
+    use PrecisionArg::{F32, F64};
+    let all_ops = vec![Bgk, Trt, Entropic];
+    let both = vec![F32, F64];
     match (case, quick) {
         (StudyCase::TaylorGreen, false) => (vec![16, 32, 64, 128, 256], all_ops, both),
         (StudyCase::TaylorGreen, true) => (vec![16, 32, 64], all_ops, both),
         (StudyCase::Poiseuille, false) => (vec![8, 16, 32, 64], all_ops, both),
-        (StudyCase::Poiseuille, true) => (vec![8, 16, 32], all_ops, vec!["f64"]),
-        (StudyCase::Cavity, false) => (vec![33, 65, 129, 257], vec!["bgk", "trt"], vec!["f64"]),
-        (StudyCase::Cavity, true) => (vec![17, 33], vec!["bgk"], vec!["f64"]),
+        (StudyCase::Poiseuille, true) => (vec![8, 16, 32], all_ops, vec![F64]),
+        (StudyCase::Cavity, false) => (vec![33, 65, 129, 257], vec![Bgk, Trt], vec![F64]),
+        (StudyCase::Cavity, true) => (vec![17, 33], vec![Bgk], vec![F64]),
         // Below 20 cells per diameter tau = 0.5 + 0.003 n is too close to 1/2 for BGK here
         // (n = 12 and 16 diverge within 600 steps).
-        (StudyCase::Cylinder, false) => (vec![20, 24, 28], vec!["bgk"], vec!["f64"]),
+        (StudyCase::Cylinder, false) => (vec![20, 24, 28], vec![Bgk], vec![F64]),
         // Quick: twice the inlet Mach number (tau 0.57 at n = 12), 19 s for both grids.
-        (StudyCase::Cylinder, true) => (vec![12, 16], vec!["bgk"], vec!["f64"]),
-        (StudyCase::Conduit, false) => (vec![40, 44, 47, 50], vec![], vec!["f64"]),
-        (StudyCase::Conduit, true) => (vec![40, 44], vec![], vec!["f64"]),
+        (StudyCase::Cylinder, true) => (vec![12, 16], vec![Bgk], vec![F64]),
+        (StudyCase::Conduit, false) => (vec![40, 44, 47, 50], vec![], vec![F64]),
+        (StudyCase::Conduit, true) => (vec![40, 44], vec![], vec![F64]),
         (StudyCase::Effects, _) => (vec![], vec![], vec![]),
     }
 }
 
-/// The command line of one combination, as a user would type it.
-fn command(s: &Sweep, n: usize, operator: &str, precision: &str) -> Vec<String> {
-    let mut args: Vec<String> = ["conduit", "validate", s.case.name()]
-        .iter()
-        .map(|a| a.to_string())
-        .collect();
-    let mut push = |k: &str, v: String| {
-        args.push(format!("--{k}"));
-        args.push(v);
-    };
-    push("n", n.to_string());
-    push("operator", operator.into());
-    push("precision", precision.into());
+/// Runs one combination through the case's own command code, as `conduit validate` would with
+/// these options.
+fn run_case(s: &Sweep, n: usize, operator: OperatorArg, precision: PrecisionArg) -> Result<Report> {
+    let op = OperatorArgs::with(operator, precision);
     match s.case {
-        StudyCase::TaylorGreen | StudyCase::Poiseuille => {
-            push("tau", s.tau.unwrap_or(0.8).to_string())
+        StudyCase::TaylorGreen => taylor_green::execute(&taylor_green::Args {
+            n,
+            tau: s.tau.unwrap_or(STUDY_TAU),
+            op,
+            ..Default::default()
+        }),
+        StudyCase::Poiseuille => poiseuille::execute(&poiseuille::Args {
+            n,
+            tau: Some(s.tau.unwrap_or(STUDY_TAU)),
+            op,
+            ..Default::default()
+        }),
+        StudyCase::Cavity => cavity::execute(&cavity::Args {
+            n,
+            re: s.re.unwrap_or(cavity::DEFAULT_RE),
+            op,
+            ..Default::default()
+        }),
+        StudyCase::Cylinder => cylinder::execute(&cylinder::Args {
+            case: cylinder::CylinderCase::Steady,
+            n,
+            u_peak: if s.quick {
+                2.0 * cylinder::U_PEAK
+            } else {
+                cylinder::U_PEAK
+            },
+            op,
+            ..Default::default()
+        }),
+        StudyCase::Conduit | StudyCase::Effects => {
+            bail!("{} is not a validation case", s.case.name())
         }
-        StudyCase::Cavity => push("re", s.re.unwrap_or(100.0).to_string()),
-        StudyCase::Cylinder => {
-            push("case", "2d-1".into());
-            if s.quick {
-                push("u-peak", (2.0 * cylinder::U_PEAK).to_string());
-            }
-        }
-        StudyCase::Conduit | StudyCase::Effects => {}
     }
-    args
 }
 
 /// The case's error metric from its report.
@@ -144,29 +157,30 @@ fn error_of(case: StudyCase, report: &Report) -> Result<(String, f64)> {
 /// Runs every combination of `sweep`, printing one progress line per run on stderr.
 pub fn run(sweep: &Sweep) -> Result<Vec<Row>> {
     let mut rows = Vec::new();
-    for operator in &sweep.operators {
-        for precision in &sweep.precisions {
+    for &operator in &sweep.operators {
+        for &precision in &sweep.precisions {
             for &n in &sweep.ns {
-                // The caller's thread pool is already in place: no --threads here.
-                let args = command(sweep, n, operator, precision);
-                let cli = Cli::try_parse_from(&args)
-                    .with_context(|| format!("study {}: {}", sweep.case.name(), args.join(" ")))?;
-                let report = execute(&cli).with_context(|| {
-                    format!("study {}: {}", sweep.case.name(), args[1..].join(" "))
+                let (op, p) = (operator.name(), precision.name());
+                let report = run_case(sweep, n, operator, precision).with_context(|| {
+                    format!(
+                        "study {}: validate {} --n {n} --operator {op} --precision {p}",
+                        sweep.case.name(),
+                        sweep.case.name()
+                    )
                 })?;
                 let (metric, error) = error_of(sweep.case, &report)?;
                 let error = if report.stable { error } else { f64::NAN };
-                eprintln!(
-                    "{}: {operator} {precision} n = {n}: {:.3} s, {metric} = {error:.3e}{}",
+                crate::io::err(&format!(
+                    "{}: {op} {p} n = {n}: {:.3} s, {metric} = {error:.3e}{}\n",
                     sweep.case.name(),
                     report.wall_seconds,
                     if report.stable { "" } else { " (diverged)" }
-                );
+                ));
                 rows.push(Row {
                     case: sweep.case.name().into(),
                     lattice: report.lattice.clone(),
-                    operator: operator.clone(),
-                    precision: precision.clone(),
+                    operator: op.into(),
+                    precision: p.into(),
                     n,
                     steps: report.steps,
                     wall_seconds: report.wall_seconds,

@@ -4,8 +4,9 @@
 use anyhow::{Result, ensure};
 
 use super::Row;
+use crate::dispatch::OperatorArg;
 use crate::run::{Options, Outcome, Run};
-use crate::scene::{Scene, SceneOperator};
+use crate::scene::Scene;
 
 /// Error metric name: mean distance from the finest grid's trajectory, over the conduit height.
 pub const METRIC: &str = "trajectory_distance_over_height";
@@ -92,7 +93,7 @@ pub fn fitted_order(points: &[(usize, f64)], finest: usize) -> f64 {
 pub fn run(
     base: &Scene,
     ns: &[usize],
-    operator: Option<SceneOperator>,
+    operator: Option<OperatorArg>,
 ) -> Result<(Vec<Row>, Vec<f64>)> {
     ensure!(
         !base.particles.disk.is_empty(),
@@ -109,7 +110,7 @@ pub fn run(
         let mut run = Run::new(scene)?;
         run.run_to_end(&Options::default())?;
         let o = run.outcome();
-        eprintln!(
+        crate::errln!(
             "conduit: cells_across = {n}: {} steps, {:.3} s{}",
             o.steps,
             o.wall_seconds,
@@ -184,6 +185,8 @@ mod tests {
             entropic: vec![None],
             failure: None,
             fields: vec![],
+            interrupted: None,
+            run_id: String::new(),
         }
     }
 

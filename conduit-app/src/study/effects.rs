@@ -7,8 +7,9 @@ use std::path::Path;
 use anyhow::{Context, Result};
 use serde::Serialize;
 
+use crate::dispatch::OperatorArg;
 use crate::run::{Options, Phases, Run};
-use crate::scene::{ForceModel, Scene, SceneOperator};
+use crate::scene::{ForceModel, Scene};
 
 /// One variant of the scene.
 #[derive(Clone, Debug)]
@@ -71,7 +72,7 @@ pub fn variants(base: &Scene) -> Vec<Variant> {
         with("fluid-only", "the particles", &|s| s.particles.disk.clear()),
         stops(
             with("bgk", "the entropic operator (BGK)", &|s| {
-                s.lattice.operator = SceneOperator::Bgk
+                s.lattice.operator = OperatorArg::Bgk
             }),
             "BGK at tau = 0.5005 on this grid (the entropic operator is what keeps it stable)",
         ),
@@ -110,7 +111,7 @@ pub fn run(base: &Scene, duration: Option<f64>) -> Result<Vec<EffectRow>> {
             Run::new(v.scene.clone()).with_context(|| format!("effects variant {}", v.name))?;
         run.run_to_end(&Options::default())?;
         let o = run.outcome();
-        eprintln!(
+        crate::errln!(
             "effects: {}: {} steps, {:.3} s{}",
             v.name,
             o.steps,

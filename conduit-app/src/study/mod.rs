@@ -19,11 +19,44 @@ use std::path::Path;
 use anyhow::{Context, Result};
 use serde::Serialize;
 
-use crate::cli::StudyArgs;
-use crate::dispatch::PrecisionArg;
-use crate::report::{Report, observed_order};
-use crate::scene::{Scene, SceneOperator};
+use crate::dispatch::{OperatorArg, PrecisionArg};
+use crate::report::{Provenance, Report, observed_order};
+use crate::scene::Scene;
 use cases::{StudyCase, Sweep};
+
+/// `study` options.
+#[derive(Debug, Clone, clap::Args)]
+pub struct StudyArgs {
+    /// Case: a validation case with a reference, the conduit scene against its finest grid, or
+    /// `effects` (the scene with each effect switched off in turn).
+    #[arg(value_enum)]
+    pub case: StudyCase,
+    /// Resolutions, comma separated (each case's own n: cells per side, channel width, cells per
+    /// cylinder diameter, the scene's cells_across); default: the case's sweep.
+    #[arg(long, value_delimiter = ',', value_parser = crate::validate::count, allow_negative_numbers = true)]
+    pub n: Vec<usize>,
+    /// Operators, comma separated (default: bgk,trt,entropic, or the case's usual ones).
+    #[arg(long, value_delimiter = ',', value_enum)]
+    pub operator: Vec<OperatorArg>,
+    /// Precisions, comma separated (default: f32,f64 where the case runs both).
+    #[arg(long, value_delimiter = ',', value_enum)]
+    pub precision: Vec<PrecisionArg>,
+    /// Output folder for study.csv and study.png (effects: effects.csv); default study-CASE.
+    #[arg(long)]
+    pub out: Option<std::path::PathBuf>,
+    /// The CI-sized sweep (each case under 30 s on 2 cores; cylinder at twice the inlet Mach).
+    #[arg(long)]
+    pub quick: bool,
+    /// Relaxation time (taylor-green and poiseuille; default 0.8).
+    #[arg(long, allow_negative_numbers = true)]
+    pub tau: Option<f64>,
+    /// Reynolds number (cavity; default 100, a Ghia table).
+    #[arg(long, allow_negative_numbers = true)]
+    pub re: Option<f64>,
+    /// Scene file (conduit and effects; default: the default scene).
+    #[arg(long)]
+    pub scene: Option<std::path::PathBuf>,
+}
 
 /// Observed order a second-order case must show in each series (issue: slope -2 +- 0.15).
 pub const ORDER_BAND: (f64, f64) = (1.85, 2.15);
@@ -239,13 +272,6 @@ pub fn write_outputs(out: &Path, title: &str, rows: &[Row]) -> Result<()> {
     plot::draw(&out.join("study.png"), title, rows)
 }
 
-fn precision_name(p: PrecisionArg) -> &'static str {
-    match p {
-        PrecisionArg::F32 => "f32",
-        PrecisionArg::F64 => "f64",
-    }
-}
-
 fn scene_of(a: &StudyArgs) -> Result<Scene> {
     match &a.scene {
         Some(path) => Scene::from_file(path),
@@ -255,9 +281,9 @@ fn scene_of(a: &StudyArgs) -> Result<Scene> {
 
 fn print_markdown(text: &str, json: bool) {
     if json {
-        eprint!("{text}");
+        crate::io::err(text);
     } else {
-        print!("{text}");
+        crate::io::out(text);
     }
 }
 
@@ -286,13 +312,10 @@ pub fn execute(a: &StudyArgs, json: bool) -> Result<Report> {
             if a.quick {
                 base.run.duration = base.run.duration.min(0.1);
             }
-            let operators: Vec<Option<SceneOperator>> = if a.operator.is_empty() {
+            let operators: Vec<Option<OperatorArg>> = if a.operator.is_empty() {
                 vec![None]
             } else {
-                a.operator
-                    .iter()
-                    .map(|o| Some(SceneOperator::from(*o)))
-                    .collect()
+                a.operator.iter().map(|o| Some(*o)).collect()
             };
             let mut rows = Vec::new();
             for op in operators {
@@ -305,17 +328,14 @@ pub fn execute(a: &StudyArgs, json: bool) -> Result<Report> {
                 case: a.case,
                 ns,
                 operators: if a.operator.is_empty() {
-                    default_ops.iter().map(|s| s.to_string()).collect()
+                    default_ops
                 } else {
-                    a.operator.iter().map(|o| o.name().to_string()).collect()
+                    a.operator.clone()
                 },
                 precisions: if a.precision.is_empty() {
-                    default_precisions.iter().map(|s| s.to_string()).collect()
+                    default_precisions
                 } else {
-                    a.precision
-                        .iter()
-                        .map(|p| precision_name(*p).to_string())
-                        .collect()
+                    a.precision.clone()
                 },
                 tau: a.tau,
                 re: a.re,
@@ -357,7 +377,7 @@ pub fn execute(a: &StudyArgs, json: bool) -> Result<Report> {
     write_outputs(&out, &title, &rows)?;
     let mut report = crate::validate::blank_report(
         &format!("study-{}", a.case.name()),
-        rows.first().map(|r| r.lattice.as_str()).unwrap_or("d2q9"),
+        "",
         rows.iter().map(|r| r.n).max().unwrap_or(0),
         reference(a.case),
     );
@@ -367,16 +387,18 @@ pub fn execute(a: &StudyArgs, json: bool) -> Result<Report> {
         v.dedup();
         v.join(",")
     };
-    report.operator = distinct(|r| &r.operator);
+    report.stamp(&Provenance::conduit(&distinct(|r| &r.operator)));
+    report.lattice = rows
+        .first()
+        .map(|r| r.lattice.as_str())
+        .unwrap_or("d2q9")
+        .into();
     report.precision = distinct(|r| &r.precision);
     report.steps = rows.iter().map(|r| r.steps).sum();
     report.wall_seconds = rows.iter().map(|r| r.wall_seconds).sum();
     report.mlups =
         rows.iter().map(|r| r.mlups * r.wall_seconds).sum::<f64>() / report.wall_seconds.max(1e-12);
     report.stable = rows.iter().all(|r| r.stable);
-    report.kernel = "simd".into();
-    report.simd_level = lbm_core::lane::simd_level_name().into();
-    report.threads = rayon::current_num_threads();
     for f in &fits {
         let key = f.series.replace('/', "_");
         report.error.insert(format!("order_{key}"), f.order);
@@ -436,13 +458,9 @@ fn effects_report(a: &StudyArgs, out: &Path, json: bool) -> Result<Report> {
         base.lattice.cells_across,
         reference(StudyCase::Effects),
     );
-    report.operator = base.lattice.operator.name().into();
-    report.precision = "f64".into();
+    report.stamp(&Provenance::conduit(base.lattice.operator.name()));
     report.steps = rows.iter().map(|r| r.steps).sum();
     report.wall_seconds = rows.iter().map(|r| r.wall_seconds).sum();
-    report.kernel = "simd".into();
-    report.simd_level = lbm_core::lane::simd_level_name().into();
-    report.threads = rayon::current_num_threads();
     // Every variant must complete but those that say why they may not.
     report.stable = rows
         .iter()

@@ -13,8 +13,8 @@ use lbm_boundaries::{DomainSides, Face};
 use lbm_core::{Collision, Grid, Kernel, Lattice, Real, Simulation};
 use serde_json::json;
 
-use super::{blank_report, run_to_steady};
-use crate::dispatch::{Job, OperatorStats};
+use super::{OperatorArgs, blank_report, check_grid_memory, check_n, run_to_steady};
+use crate::dispatch::{Job, LatticeArg, OperatorStats, dispatch};
 use crate::report::Report;
 
 /// Reference cited in the report.
@@ -242,4 +242,107 @@ mod tests {
         assert_eq!(interpolate(&nodes, 0.0, 10.0, 0.0), 0.0);
         assert_eq!(interpolate(&nodes, 0.0, 10.0, 1.0), 10.0);
     }
+}
+
+/// Default cells per side.
+pub const DEFAULT_N: usize = 129;
+/// Default Reynolds number (a Ghia table).
+pub const DEFAULT_RE: f64 = 100.0;
+
+/// `validate cavity` options.
+#[derive(Debug, Clone, clap::Args)]
+pub struct Args {
+    /// Cells per side (odd, so that a node column lies on each centreline).
+    #[arg(long, default_value_t = DEFAULT_N, value_parser = super::count, allow_negative_numbers = true)]
+    pub n: usize,
+    /// Reynolds number U_lid N / nu (Ghia tabulates 100, 400, 1000).
+    #[arg(long, default_value_t = DEFAULT_RE, allow_negative_numbers = true)]
+    pub re: f64,
+    /// Write u_vertical_centerline.csv and v_horizontal_centerline.csv here.
+    #[arg(long)]
+    pub out: Option<std::path::PathBuf>,
+    /// Lid velocity, lattice units (Mach = lid * sqrt(3)).
+    #[arg(long, default_value_t = U_LID, allow_negative_numbers = true)]
+    pub lid: f64,
+    /// Relaxation time; overrides --re (which is then lid * n / nu).
+    #[arg(long, allow_negative_numbers = true)]
+    pub tau: Option<f64>,
+    /// Relaxation rate omega = 1 / tau; overrides --re (lbmpy's parametrisation).
+    #[arg(long, conflicts_with = "tau", allow_negative_numbers = true)]
+    pub omega: Option<f64>,
+    /// Run exactly this many steps (stability test) instead of to a steady state.
+    #[arg(long, value_parser = super::steps, allow_negative_numbers = true)]
+    pub steps: Option<u64>,
+    /// Operator options.
+    #[command(flatten)]
+    pub op: OperatorArgs,
+}
+
+impl Default for Args {
+    fn default() -> Self {
+        Self {
+            n: DEFAULT_N,
+            re: DEFAULT_RE,
+            out: None,
+            lid: U_LID,
+            tau: None,
+            omega: None,
+            steps: None,
+            op: OperatorArgs::default(),
+        }
+    }
+}
+
+/// `conduit validate cavity`.
+pub fn execute(a: &Args) -> Result<Report> {
+    check_n("--n", a.n, 9, "cells per side")?;
+    check_grid_memory(
+        "--n",
+        (a.n as u128) * (a.n as u128),
+        LatticeArg::D2q9,
+        a.op.precision,
+    )?;
+    if !(a.re > 0.0 && a.re.is_finite()) {
+        anyhow::bail!(
+            "--re = {} is out of range: the Reynolds number must be a finite value > 0",
+            a.re
+        );
+    }
+    if !(a.lid > 0.0 && a.lid < 0.3) {
+        anyhow::bail!(
+            "--lid = {} is out of range: 0 < lid < 0.3 (Mach < 0.52)",
+            a.lid
+        );
+    }
+    if let Some(omega) = a.omega
+        && !(omega > 0.0 && omega < 2.0)
+    {
+        anyhow::bail!("--omega = {omega} is out of range: 0 < omega < 2 (tau > 1/2)");
+    }
+    let explicit_tau = a.tau.or(a.omega.map(|w| 1.0 / w));
+    let tau = explicit_tau.unwrap_or_else(|| tau_for_lid(a.re, a.n, a.lid));
+    let re = match explicit_tau {
+        Some(t) => a.lid * a.n as f64 / ((t - 0.5) / 3.0),
+        None => a.re,
+    };
+    let source = match (a.tau, a.omega) {
+        (Some(_), _) => "--tau",
+        (None, Some(_)) => "--omega",
+        // tau = 1/2 + 3 lid n / re cannot fall to 1/2 for a finite --re: this only guards
+        // round-off, and the remedy is a finer grid.
+        (None, None) => "--re with --n and --lid (refine the grid)",
+    };
+    let sp = a.op.spec(tau, source)?;
+    let job = Cavity {
+        n: a.n,
+        re,
+        kernel: a.op.kernel.into(),
+        out: a.out.clone(),
+        u_lid: a.lid,
+        steps: a.steps,
+    };
+    let mut report = dispatch(LatticeArg::D2q9, a.op.precision, sp, job)?;
+    report.stamp(&a.op.provenance(LatticeArg::D2q9));
+    report.judge();
+    Ok(report)
 }

@@ -10,8 +10,8 @@ use lbm_boundaries::{DomainSides, Face};
 use lbm_core::{Collision, Grid, Kernel, Lattice, Real, Simulation};
 use serde_json::json;
 
-use super::{blank_report, relative_l2, run_to_steady};
-use crate::dispatch::{Job, OperatorStats};
+use super::{OperatorArgs, blank_report, check_grid_memory, check_n, relative_l2, run_to_steady};
+use crate::dispatch::{Job, LatticeArg, OperatorStats, dispatch};
 use crate::report::Report;
 
 /// Reference cited in the report.
@@ -83,4 +83,43 @@ impl Job for Couette {
             json!({ "u_wall": U_WALL, "nx": NX, "tau": tau, "health_failure": steady.failure });
         Ok(report)
     }
+}
+
+/// Default channel width in cells.
+pub const DEFAULT_N: usize = 32;
+/// Default relaxation time.
+pub const DEFAULT_TAU: f64 = 0.8;
+
+/// `validate couette` options.
+#[derive(Debug, Clone, clap::Args)]
+pub struct Args {
+    /// Channel width in cells.
+    #[arg(long, default_value_t = DEFAULT_N, value_parser = super::count, allow_negative_numbers = true)]
+    pub n: usize,
+    /// Relaxation time (> 0.5).
+    #[arg(long, default_value_t = DEFAULT_TAU, allow_negative_numbers = true)]
+    pub tau: f64,
+    /// Operator options.
+    #[command(flatten)]
+    pub op: OperatorArgs,
+}
+
+/// `conduit validate couette`.
+pub fn execute(a: &Args) -> Result<Report> {
+    check_n("--n", a.n, 4, "cells across the channel")?;
+    check_grid_memory(
+        "--n",
+        (a.n as u128) * NX as u128,
+        LatticeArg::D2q9,
+        a.op.precision,
+    )?;
+    let sp = a.op.spec(a.tau, "--tau")?;
+    let job = Couette {
+        n: a.n,
+        kernel: a.op.kernel.into(),
+    };
+    let mut report = dispatch(LatticeArg::D2q9, a.op.precision, sp, job)?;
+    report.stamp(&a.op.provenance(LatticeArg::D2q9));
+    report.judge();
+    Ok(report)
 }

@@ -20,8 +20,8 @@ use lbm_core::flags::kind;
 use lbm_core::{CellFlags, Collision, Grid, Kernel, Lattice, Real, Simulation};
 use serde_json::json;
 
-use super::{blank_report, run_to_steady};
-use crate::dispatch::{Job, OperatorStats};
+use super::{OperatorArgs, blank_report, check_grid_memory, check_n, run_to_steady};
+use crate::dispatch::{Job, LatticeArg, OperatorStats, dispatch};
 use crate::report::Report;
 
 /// Reference cited in the report.
@@ -244,4 +244,85 @@ impl Job for Cylinder {
         report.details = details;
         Ok(report)
     }
+}
+
+/// Bounce-back rule on curved walls.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum WallArg {
+    /// Halfway bounce-back (staircase).
+    Halfway,
+    /// Linear interpolated bounce-back at the true surface.
+    Interpolated,
+}
+
+/// Default cells per cylinder diameter.
+pub const DEFAULT_N: usize = 20;
+
+/// `validate cylinder` options.
+#[derive(Debug, Clone, clap::Args)]
+pub struct Args {
+    /// Benchmark case.
+    #[arg(long, value_enum, default_value = "2d-1")]
+    pub case: CylinderCase,
+    /// Cells per cylinder diameter.
+    #[arg(long, default_value_t = DEFAULT_N, value_parser = super::count, allow_negative_numbers = true)]
+    pub n: usize,
+    /// Bounce-back on the cylinder: interpolated (Bouzidi et al. 2001) or halfway (staircase).
+    #[arg(long, value_enum, default_value = "interpolated")]
+    pub wall: WallArg,
+    /// Peak inlet velocity in lattice units (the Mach number; drag error grows like its square).
+    #[arg(long, default_value_t = U_PEAK, allow_negative_numbers = true)]
+    pub u_peak: f64,
+    /// Operator options.
+    #[command(flatten)]
+    pub op: OperatorArgs,
+}
+
+impl Default for Args {
+    fn default() -> Self {
+        Self {
+            case: CylinderCase::Steady,
+            n: DEFAULT_N,
+            wall: WallArg::Interpolated,
+            u_peak: U_PEAK,
+            op: OperatorArgs::default(),
+        }
+    }
+}
+
+/// `conduit validate cylinder`.
+pub fn execute(a: &Args) -> Result<Report> {
+    check_n("--n", a.n, 4, "cells per cylinder diameter")?;
+    // The channel is 22 n x 4.1 n cells.
+    check_grid_memory(
+        "--n",
+        (22 * a.n as u128) * (5 * a.n as u128),
+        LatticeArg::D2q9,
+        a.op.precision,
+    )?;
+    if !(a.u_peak > 0.0 && a.u_peak < 0.3) {
+        anyhow::bail!(
+            "--u-peak = {} is out of range: the lattice inlet velocity must be in (0, 0.3)",
+            a.u_peak
+        );
+    }
+    let tau = tau_for(a.case, a.n, a.u_peak);
+    let sp = a.op.spec(
+        tau,
+        "--n with --u-peak (the Reynolds number needs more cells per diameter)",
+    )?;
+    let job = Cylinder {
+        case: a.case,
+        n: a.n,
+        kernel: a.op.kernel.into(),
+        wall: match a.wall {
+            WallArg::Halfway => lbm_boundaries::WallRule::Halfway,
+            WallArg::Interpolated => lbm_boundaries::WallRule::Interpolated,
+        },
+        u_peak: a.u_peak,
+    };
+    let mut report = dispatch(LatticeArg::D2q9, a.op.precision, sp, job)?;
+    report.stamp(&a.op.provenance(LatticeArg::D2q9));
+    report.judge();
+    Ok(report)
 }

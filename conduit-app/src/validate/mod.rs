@@ -11,7 +11,51 @@ pub mod taylor_green;
 
 use std::time::Instant;
 
+use anyhow::{Result, bail};
 use lbm_core::{BodyForce, Collision, HaloRule, HealthError, Lattice, Real, Simulation};
+
+use crate::dispatch::{
+    EquilibriumArg, KernelArg, LatticeArg, OperatorArg, OperatorSpec, PrecisionArg,
+};
+use crate::report::Provenance;
+
+/// The validation cases, each with its own options (`conduit validate CASE`): one line here per
+/// case, and the case's module holds the rest.
+#[derive(Debug, clap::Subcommand)]
+pub enum Case {
+    /// Decaying Taylor-Green vortex (relative L2 velocity error, observed order).
+    TaylorGreen(taylor_green::Args),
+    /// Channel flow between halfway bounce-back walls, body-force or pressure driven.
+    Poiseuille(poiseuille::Args),
+    /// Plane Couette flow: moving top wall, linear profile.
+    Couette(couette::Args),
+    /// Lid-driven cavity against Ghia, Ghia & Shin (1982).
+    Cavity(cavity::Args),
+    /// Flow past a cylinder, Schaefer & Turek (1996) 2D-1 / 2D-2.
+    Cylinder(cylinder::Args),
+    /// Double periodic shear layer: stability at high Reynolds number.
+    ShearLayer(shear_layer::Args),
+    /// One disk settling in a closed box of water, by grid refinement.
+    Sedimentation(particles::SedimentationArgs),
+    /// Two disks: drafting, kissing and tumbling.
+    Dkt(particles::DktArgs),
+}
+
+impl Case {
+    /// Runs the case (inside the caller's thread pool) and returns its judged report.
+    pub fn execute(&self) -> Result<crate::report::Report> {
+        match self {
+            Case::TaylorGreen(a) => taylor_green::execute(a),
+            Case::Poiseuille(a) => poiseuille::execute(a),
+            Case::Couette(a) => couette::execute(a),
+            Case::Cavity(a) => cavity::execute(a),
+            Case::Cylinder(a) => cylinder::execute(a),
+            Case::ShearLayer(a) => shear_layer::execute(a),
+            Case::Sedimentation(a) => particles::sedimentation_command(a),
+            Case::Dkt(a) => particles::dkt_command(a),
+        }
+    }
+}
 
 /// How often (in steps) the validation runs check numerical health.
 pub const HEALTH_INTERVAL: u64 = 50;
@@ -198,5 +242,139 @@ pub fn blank_report(case: &str, lattice: &str, n: usize, reference: &str) -> cra
         simd_level: String::new(),
         threads: 0,
         details: serde_json::json!({}),
+    }
+}
+
+/// Options shared by the operator-level cases (`--operator`, `--precision`, ...).
+#[derive(Debug, clap::Args, Clone)]
+pub struct OperatorArgs {
+    /// Collision operator.
+    #[arg(long, value_enum, default_value = "bgk")]
+    pub operator: OperatorArg,
+    /// Floating-point precision.
+    #[arg(long, value_enum, default_value = "f64")]
+    pub precision: PrecisionArg,
+    /// TRT magic parameter Lambda.
+    #[arg(long, default_value_t = DEFAULT_MAGIC, allow_negative_numbers = true)]
+    pub magic: f64,
+    /// Entropic operator: solve alpha where max_i |f^eq_i - f_i| / f_i reaches this (0: everywhere).
+    #[arg(long, default_value_t = lbm_entropic::DEFAULT_THRESHOLD, allow_negative_numbers = true)]
+    pub entropic_threshold: f64,
+    /// Entropic operator: equilibrium relaxed towards.
+    #[arg(long, value_enum, default_value = "polynomial")]
+    pub equilibrium: EquilibriumArg,
+    /// Kernel code path.
+    #[arg(long, value_enum, default_value = "simd")]
+    pub kernel: KernelArg,
+}
+
+/// Default TRT magic parameter: 3/16, where halfway bounce-back walls are exact for Poiseuille.
+pub const DEFAULT_MAGIC: f64 = 3.0 / 16.0;
+
+impl Default for OperatorArgs {
+    fn default() -> Self {
+        Self {
+            operator: OperatorArg::Bgk,
+            precision: PrecisionArg::F64,
+            magic: DEFAULT_MAGIC,
+            entropic_threshold: lbm_entropic::DEFAULT_THRESHOLD,
+            equilibrium: EquilibriumArg::Polynomial,
+            kernel: KernelArg::Simd,
+        }
+    }
+}
+
+impl OperatorArgs {
+    /// These options with `operator` and `precision` in place of the defaults.
+    pub fn with(operator: OperatorArg, precision: PrecisionArg) -> Self {
+        Self {
+            operator,
+            precision,
+            ..Self::default()
+        }
+    }
+
+    /// The operator parameters at relaxation time `tau`; refuses values outside their ranges.
+    /// `tau_source` names the option responsible for tau (e.g. `--tau`, or `--re` where tau is
+    /// derived from the Reynolds number).
+    pub fn spec(&self, tau: f64, tau_source: &str) -> Result<OperatorSpec> {
+        if !(tau > 0.5 && tau.is_finite()) {
+            bail!(
+                "{tau_source} gives tau = {tau}, out of range: the relaxation time must be a finite value > 0.5 (viscosity nu = (tau - 1/2)/3 > 0)"
+            );
+        }
+        if !(self.magic > 0.0 && self.magic.is_finite()) {
+            bail!(
+                "--magic = {} is out of range: the TRT magic parameter must be a finite value > 0",
+                self.magic
+            );
+        }
+        if !(self.entropic_threshold >= 0.0 && self.entropic_threshold.is_finite()) {
+            bail!(
+                "--entropic-threshold = {} is out of range: it must be finite and >= 0",
+                self.entropic_threshold
+            );
+        }
+        Ok(OperatorSpec {
+            operator: self.operator,
+            tau,
+            magic: self.magic,
+            threshold: self.entropic_threshold,
+            equilibrium: self.equilibrium,
+        })
+    }
+
+    /// What a report records of these options on `lattice`.
+    pub fn provenance(&self, lattice: LatticeArg) -> Provenance {
+        Provenance::new(lattice, self.operator, self.precision, self.kernel)
+    }
+}
+
+/// `--n` must give at least `min` cells along the case's characteristic length.
+pub fn check_n(key: &str, n: usize, min: usize, what: &str) -> Result<()> {
+    if n < min {
+        bail!("{key} = {n} is out of range: at least {min} {what}");
+    }
+    Ok(())
+}
+
+/// Refuses a grid of `cells` nodes on lattice `lattice` in `precision` that does not fit in the
+/// available memory (two population lattices with their halo, plus flags), naming `key`.
+pub fn check_grid_memory(
+    key: &str,
+    cells: u128,
+    lattice: LatticeArg,
+    precision: PrecisionArg,
+) -> Result<()> {
+    let q = match lattice {
+        LatticeArg::D2q9 => 9u128,
+        LatticeArg::D3q19 => 19,
+        LatticeArg::D3q27 => 27,
+    };
+    let bytes = match precision {
+        PrecisionArg::F32 => 4u128,
+        PrecisionArg::F64 => 8,
+    };
+    // Two lattices of q populations, one flag byte and a little per-cell bookkeeping.
+    crate::memory::ensure_fits(key, cells.saturating_mul(2 * q * bytes + 16))
+}
+
+/// Parses a count option (cells, steps, rounds): a whole number >= 0. A negative or fractional
+/// value gets this range message rather than clap's "unexpected argument".
+pub fn count(s: &str) -> std::result::Result<usize, String> {
+    match s.trim().parse::<i128>() {
+        Ok(v) if v < 0 => Err(format!("{v} is out of range: a whole number >= 0")),
+        Ok(v) => {
+            usize::try_from(v).map_err(|_| format!("{v} is out of range: at most {}", usize::MAX))
+        }
+        Err(_) => Err(format!("{s:?} is not a whole number")),
+    }
+}
+
+/// Parses a step-count option: a whole number >= 1.
+pub fn steps(s: &str) -> std::result::Result<u64, String> {
+    match count(s)? {
+        0 => Err("0 is out of range: at least 1 step".into()),
+        v => Ok(v as u64),
     }
 }

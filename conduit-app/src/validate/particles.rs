@@ -144,3 +144,44 @@ pub fn dkt(n: usize, duration: f64, out: Option<&Path>) -> Result<Report> {
     label_and_judge(&mut report);
     Ok(report)
 }
+
+/// `validate sedimentation` options.
+#[derive(Debug, Clone, clap::Args)]
+pub struct SedimentationArgs {
+    /// Cells per diameter of each grid, coarse to fine (comma separated).
+    #[arg(long, value_delimiter = ',', default_values_t = [8usize, 12, 18], value_parser = super::count, allow_negative_numbers = true)]
+    pub n: Vec<usize>,
+    /// Write trajectories_n<N>.csv for each grid here.
+    #[arg(long)]
+    pub out: Option<std::path::PathBuf>,
+}
+
+/// `validate dkt` options.
+#[derive(Debug, Clone, clap::Args)]
+pub struct DktArgs {
+    /// Cells per diameter.
+    #[arg(long, default_value_t = 10, value_parser = super::count, allow_negative_numbers = true)]
+    pub n: usize,
+    /// Simulated time (s).
+    #[arg(long, default_value_t = 6.0, allow_negative_numbers = true)]
+    pub duration: f64,
+    /// Write trajectories.csv here.
+    #[arg(long)]
+    pub out: Option<std::path::PathBuf>,
+}
+
+/// `conduit validate sedimentation`.
+pub fn sedimentation_command(a: &SedimentationArgs) -> Result<Report> {
+    sedimentation(&a.n, a.out.as_deref())
+}
+
+/// `conduit validate dkt`.
+pub fn dkt_command(a: &DktArgs) -> Result<Report> {
+    if !(a.duration > 0.0 && a.duration.is_finite()) {
+        bail!(
+            "--duration = {} is out of range: a finite value > 0 s",
+            a.duration
+        );
+    }
+    dkt(a.n, a.duration, a.out.as_deref())
+}

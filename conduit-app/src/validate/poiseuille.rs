@@ -22,8 +22,8 @@ use lbm_boundaries::{DomainSides, Face, Side};
 use lbm_core::{Collision, Grid, Kernel, Lattice, Real, Simulation, UniformForce};
 use serde_json::json;
 
-use super::{blank_report, relative_l2, run_to_steady};
-use crate::dispatch::{Job, OperatorStats};
+use super::{OperatorArgs, blank_report, check_grid_memory, check_n, relative_l2, run_to_steady};
+use crate::dispatch::{Job, LatticeArg, OperatorArg, OperatorStats, dispatch};
 use crate::report::{Report, expect_second_order};
 
 /// Reference cited in the reports.
@@ -267,4 +267,110 @@ pub fn report(
         expect_second_order(&mut report, &series);
     }
     report
+}
+
+/// Default channel width in cells.
+pub const DEFAULT_N: usize = 32;
+
+/// `validate poiseuille` options.
+#[derive(Debug, Clone, clap::Args)]
+pub struct Args {
+    /// Channel width in cells.
+    #[arg(long, default_value_t = DEFAULT_N, value_parser = super::count, allow_negative_numbers = true)]
+    pub n: usize,
+    /// Relaxation time (> 0.5); default 1/2 + sqrt(3/16), where halfway bounce-back is exact.
+    #[arg(long, allow_negative_numbers = true)]
+    pub tau: Option<f64>,
+    /// Run widths 8, 16, 32, 64 and report the observed order.
+    #[arg(long)]
+    pub convergence: bool,
+    /// What drives the flow.
+    #[arg(long, value_enum, default_value = "body")]
+    pub drive: Drive,
+    /// Operator options.
+    #[command(flatten)]
+    pub op: OperatorArgs,
+}
+
+impl Default for Args {
+    fn default() -> Self {
+        Self {
+            n: DEFAULT_N,
+            tau: None,
+            convergence: false,
+            drive: Drive::Body,
+            op: OperatorArgs::default(),
+        }
+    }
+}
+
+/// `conduit validate poiseuille`.
+pub fn execute(a: &Args) -> Result<Report> {
+    let tau = a.tau.unwrap_or_else(exact_tau);
+    let sp = a.op.spec(tau, "--tau")?;
+    let ns: Vec<usize> = if a.convergence {
+        CONVERGENCE_NS.to_vec()
+    } else {
+        check_n("--n", a.n, 4, "cells across the channel")?;
+        vec![a.n]
+    };
+    let length = |n: usize| match a.drive {
+        Drive::Body => NX,
+        Drive::Pressure => PRESSURE_LENGTH_FACTOR * n,
+    };
+    for &n in &ns {
+        check_grid_memory(
+            "--n",
+            (n as u128) * (length(n) as u128),
+            LatticeArg::D2q9,
+            a.op.precision,
+        )?;
+    }
+    let lambda = match a.op.operator {
+        // Entropic is BGK (alpha = 2) wherever no node passes the threshold.
+        OperatorArg::Bgk | OperatorArg::Entropic => (tau - 0.5).powi(2),
+        OperatorArg::Trt => a.op.magic,
+        // KBC's higher moments relax at a rate gamma beta set by the flow: no fixed magic
+        // parameter, so no exactness is claimed.
+        OperatorArg::Kbc => f64::NAN,
+    };
+    let exact = (lambda - 3.0 / 16.0).abs() < 1e-12;
+    let mut runs = Vec::new();
+    for &n in &ns {
+        let job = Poiseuille {
+            n,
+            kernel: a.op.kernel.into(),
+            drive: a.drive,
+        };
+        runs.push(dispatch(LatticeArg::D2q9, a.op.precision, sp, job)?);
+    }
+    let exact_scheme = exact && a.drive == Drive::Body;
+    let mut report = report(
+        &runs,
+        a.convergence,
+        exact_scheme,
+        a.op.precision.epsilon(),
+        |n| (n * length(n)) as f64,
+    );
+    if a.drive == Drive::Pressure && !a.convergence {
+        // Against the realised gradient the profile must be exact to the steady residual; the
+        // Zou-He pressure loss is bounded separately (measured 6.5e-6 at n = 32), and
+        // `l2_velocity` (against the prescribed drop) is reported beside them.
+        report
+            .tolerance
+            .insert("l2_velocity_realised_gradient".into(), 1e-6);
+        report
+            .tolerance
+            .insert("pressure_gradient_defect".into(), 1e-4);
+    }
+    report.stamp(&a.op.provenance(LatticeArg::D2q9));
+    report.details["tau"] = tau.into();
+    report.details["lambda"] = lambda.into();
+    report.details["drive"] = format!("{:?}", a.drive).to_lowercase().into();
+    report.details["nx"] = length(a.n).into();
+    if a.drive == Drive::Pressure {
+        report.details["u_max"] = U_MAX_PRESSURE.into();
+    }
+    report.judge();
+    Ok(report)
 }

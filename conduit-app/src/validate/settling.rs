@@ -122,6 +122,13 @@ impl SettlingCase {
             "--n = {n} is out of range: at least 4 cells per diameter"
         );
         anyhow::ensure!(self.tau > 0.5, "tau = {} must be > 0.5", self.tau);
+        let per_diameter = |length: f64| (length / self.diameter * n as f64).ceil() as u128;
+        super::check_grid_memory(
+            "--n",
+            per_diameter(self.width) * per_diameter(self.height),
+            crate::dispatch::LatticeArg::D2q9,
+            crate::dispatch::PrecisionArg::F64,
+        )?;
         let dx = self.diameter / n as f64;
         let dt = (self.tau - 0.5) * dx * dx / (3.0 * self.viscosity);
         let nx = (self.width / dx).round() as usize;

@@ -12,8 +12,11 @@ use anyhow::Result;
 use lbm_core::{Collision, Grid, Kernel, Lattice, Real, Simulation};
 use serde_json::json;
 
-use super::{blank_report, entropic_json, failure_json, run_checked};
-use crate::dispatch::{Job, OperatorStats};
+use super::{
+    OperatorArgs, blank_report, check_grid_memory, check_n, entropic_json, failure_json,
+    run_checked,
+};
+use crate::dispatch::{Job, LatticeArg, OperatorStats, dispatch};
 use crate::report::Report;
 
 /// Reference cited in the report.
@@ -125,4 +128,74 @@ impl Job for ShearLayer {
         report.details = details;
         Ok(report)
     }
+}
+
+/// `validate shear-layer` options.
+#[derive(Debug, Clone, clap::Args)]
+pub struct Args {
+    /// Cells per side.
+    #[arg(long, default_value_t = 64, value_parser = super::count, allow_negative_numbers = true)]
+    pub n: usize,
+    /// Reynolds number u0 N / nu.
+    #[arg(long, default_value_t = 30000.0, allow_negative_numbers = true)]
+    pub re: f64,
+    /// Run length in convective times N / u0.
+    #[arg(long, default_value_t = 4.0, allow_negative_numbers = true)]
+    pub periods: f64,
+    /// Shear-layer steepness kappa.
+    #[arg(long, default_value_t = 80.0, allow_negative_numbers = true)]
+    pub kappa: f64,
+    /// Transverse perturbation amplitude delta.
+    #[arg(long, default_value_t = 0.05, allow_negative_numbers = true)]
+    pub delta: f64,
+    /// Velocity scale u0, lattice units.
+    #[arg(long, default_value_t = 0.04, allow_negative_numbers = true)]
+    pub u0: f64,
+    /// Operator options.
+    #[command(flatten)]
+    pub op: OperatorArgs,
+}
+
+/// `conduit validate shear-layer`.
+pub fn execute(a: &Args) -> Result<Report> {
+    check_n("--n", a.n, 4, "cells per side")?;
+    check_grid_memory(
+        "--n",
+        (a.n as u128) * (a.n as u128),
+        LatticeArg::D2q9,
+        a.op.precision,
+    )?;
+    let positive = |name: &str, v: f64| -> Result<()> {
+        if v > 0.0 && v.is_finite() {
+            Ok(())
+        } else {
+            anyhow::bail!("--{name} = {v} is out of range: a finite value > 0")
+        }
+    };
+    positive("re", a.re)?;
+    positive("periods", a.periods)?;
+    positive("kappa", a.kappa)?;
+    if !(a.u0 > 0.0 && a.u0 < 0.3) {
+        anyhow::bail!("--u0 = {} is out of range: 0 < u0 < 0.3 (Mach < 0.5)", a.u0);
+    }
+    if !(a.delta >= 0.0 && a.delta < 1.0) {
+        anyhow::bail!("--delta = {} is out of range: 0 <= delta < 1", a.delta);
+    }
+    let job = ShearLayer {
+        n: a.n,
+        re: a.re,
+        kappa: a.kappa,
+        delta: a.delta,
+        u0: a.u0,
+        periods: a.periods,
+        kernel: a.op.kernel.into(),
+    };
+    let sp = a.op.spec(
+        job.tau(),
+        "--re with --n and --u0 (lower --re or refine the grid)",
+    )?;
+    let mut report = dispatch(LatticeArg::D2q9, a.op.precision, sp, job)?;
+    report.stamp(&a.op.provenance(LatticeArg::D2q9));
+    report.judge();
+    Ok(report)
 }

@@ -7,12 +7,15 @@
 //! steps and the error falls as N^-2. On 3D lattices the vortex lies in the x-y plane of an N^3
 //! periodic box (uniform in z), which the 3D equations admit unchanged.
 
-use anyhow::Result;
+use anyhow::{Result, bail};
 use lbm_core::{Collision, Grid, Kernel, Lattice, Real, Simulation};
 use serde_json::json;
 
-use super::{blank_report, entropic_json, failure_json, run_checked};
-use crate::dispatch::{Job, OperatorStats};
+use super::{
+    OperatorArgs, blank_report, check_grid_memory, check_n, entropic_json, failure_json,
+    run_checked,
+};
+use crate::dispatch::{Job, LatticeArg, OperatorStats, dispatch};
 use crate::report::{Report, expect_second_order};
 
 /// Reference cited in the reports.
@@ -180,4 +183,78 @@ pub fn report(runs: &[TgRun], convergence: bool, dim_cells: impl Fn(usize) -> f6
         expect_second_order(&mut report, &series);
     }
     report
+}
+
+/// Default cells per side.
+pub const DEFAULT_N: usize = 32;
+/// Default relaxation time.
+pub const DEFAULT_TAU: f64 = 0.8;
+
+/// `validate taylor-green` options.
+#[derive(Debug, Clone, clap::Args)]
+pub struct Args {
+    /// Cells per side.
+    #[arg(long, default_value_t = DEFAULT_N, value_parser = super::count, allow_negative_numbers = true)]
+    pub n: usize,
+    /// Lattice.
+    #[arg(long, value_enum, default_value = "d2q9")]
+    pub lattice: LatticeArg,
+    /// Relaxation time (> 0.5).
+    #[arg(long, default_value_t = DEFAULT_TAU, allow_negative_numbers = true)]
+    pub tau: f64,
+    /// Run N = 16, 32, 64, 128 and report the observed order.
+    #[arg(long)]
+    pub convergence: bool,
+    /// Operator options.
+    #[command(flatten)]
+    pub op: OperatorArgs,
+}
+
+impl Default for Args {
+    fn default() -> Self {
+        Self {
+            n: DEFAULT_N,
+            lattice: LatticeArg::D2q9,
+            tau: DEFAULT_TAU,
+            convergence: false,
+            op: OperatorArgs::default(),
+        }
+    }
+}
+
+/// `conduit validate taylor-green`.
+pub fn execute(a: &Args) -> Result<Report> {
+    let sp = a.op.spec(a.tau, "--tau")?;
+    let ns: Vec<usize> = if a.convergence {
+        CONVERGENCE_NS.to_vec()
+    } else {
+        check_n("--n", a.n, 4, "cells per side")?;
+        vec![a.n]
+    };
+    let dim = if a.lattice == LatticeArg::D2q9 { 2 } else { 3 };
+    for &n in &ns {
+        check_grid_memory("--n", (n as u128).pow(dim), a.lattice, a.op.precision)?;
+    }
+    let nu = (a.tau - 0.5) / 3.0;
+    let k = 2.0 * std::f64::consts::PI / a.n as f64;
+    if !a.convergence && (1.0 / (2.0 * nu * k * k)).round() < 1.0 {
+        bail!(
+            "--tau = {} is out of range for --n = {}: the vortex decays within one step (t = 1/(2 nu k^2) < 1/2); lower --tau or raise --n",
+            a.tau,
+            a.n
+        );
+    }
+    let mut runs = Vec::new();
+    for &n in &ns {
+        let job = TaylorGreen {
+            n,
+            kernel: a.op.kernel.into(),
+        };
+        runs.push(dispatch(a.lattice, a.op.precision, sp, job)?);
+    }
+    let mut report = report(&runs, a.convergence, |n| (n as f64).powi(dim as i32));
+    report.stamp(&a.op.provenance(a.lattice));
+    report.details["tau"] = a.tau.into();
+    report.judge();
+    Ok(report)
 }

@@ -4,9 +4,10 @@ use core::marker::PhantomData;
 
 use super::{Collision, check_tau};
 use crate::error::LbmError;
+use crate::forcing::guo_source;
 use crate::lane::Lane;
 use crate::lattice::Lattice;
-use crate::moments::{c_dot, collision_moments, equilibrium_base, equilibrium_i};
+use crate::moments::{collision_moments, equilibrium_base, equilibrium_i};
 use crate::real::Real;
 
 /// Bhatnagar-Gross-Krook collision: f_i <- f_i + (f_i^eq - f_i) / tau, with Guo forcing.
@@ -52,7 +53,6 @@ impl<L: Lattice, T: Real> Collision<L, T> for Bgk<T> {
         let omega = self.omega;
         let keep = one - omega;
         let zero = V::splat(rho.token(), T::zero());
-        // Guo: S_i = (1 - omega/2) w_i [3 (c_i - u) + 9 (c_i.u) c_i] . F
         let forcing = force.zip(u_dot_f3);
         L::for_each_direction(
             #[inline(always)]
@@ -61,10 +61,7 @@ impl<L: Lattice, T: Real> Collision<L, T> for Bgk<T> {
                 let mut post = f[i] * keep + feq * omega;
                 if let Some((force, u_dot_f3)) = forcing {
                     let prefactor = (one - omega * half) * T::c(L::W[i]);
-                    let cf = c_dot::<L, V>(i, force, zero);
-                    let cu = c_dot::<L, V>(i, &u, zero);
-                    let s = cf * T::c(3.0) - u_dot_f3 + cu * cf * T::c(9.0);
-                    post += s * prefactor;
+                    post += guo_source::<L, V>(i, &u, force, u_dot_f3, zero) * prefactor;
                 }
                 f[i] = post;
             },

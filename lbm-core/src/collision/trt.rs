@@ -2,6 +2,7 @@
 
 use super::{Collision, check_tau};
 use crate::error::LbmError;
+use crate::forcing::guo_source_parts;
 use crate::lane::Lane;
 use crate::lattice::Lattice;
 use crate::moments::{c_dot, collision_moments, equilibrium_base, equilibrium_i};
@@ -98,11 +99,11 @@ impl<L: Lattice, T: Real> Collision<L, T> for Trt<T> {
                 let mut post_i = f[i] - sym - anti;
                 let mut post_o = f[o] - sym + anti;
                 if let (Some(force), Some(u_dot_f3)) = (force, u_dot_f3) {
-                    // Guo source split into its even part (relaxed with omega+) and odd part (omega-).
+                    // The even part of the source relaxes with omega+, the odd part with omega-.
                     let w = T::c(L::W[i]);
-                    let cf = c_dot::<L, V>(i, force, zero);
-                    let even = (cu * cf * T::c(9.0) - u_dot_f3) * ((one - wp * half) * w);
-                    let odd = cf * ((one - wm * half) * w * T::c(3.0));
+                    let (even, odd) = guo_source_parts::<L, V>(i, &u, force, u_dot_f3, zero);
+                    let even = even * ((one - wp * half) * w);
+                    let odd = odd * ((one - wm * half) * w);
                     post_i += even + odd;
                     post_o += even - odd;
                 }

@@ -1,6 +1,6 @@
 //! Property tests of the invariants of collision, equilibrium and streaming.
 
-mod common;
+use crate::common;
 
 use common::{max_difference, random_state};
 use lbm_core::lattice::mirrored;

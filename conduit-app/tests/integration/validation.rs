@@ -1,6 +1,6 @@
 //! Physics validation of the core kernel through the same code the `conduit` command runs.
 
-mod common;
+use crate::common;
 
 use common::spec;
 use conduit_app::dispatch::{LatticeArg, OperatorArg, PrecisionArg, dispatch};

@@ -1,6 +1,6 @@
 //! The SIMD and scalar code paths agree, and results do not depend on the thread count.
 
-mod common;
+use crate::common;
 
 use common::{max_difference, random_state};
 use lbm_core::{

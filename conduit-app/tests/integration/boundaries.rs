@@ -1,6 +1,6 @@
 //! Boundary-condition validation through the same code the `conduit validate` cases run.
 
-mod common;
+use crate::common;
 
 use common::{cavity_report, spec};
 use conduit_app::dispatch::{LatticeArg, OperatorArg, PrecisionArg, dispatch};

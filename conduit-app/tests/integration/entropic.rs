@@ -1,8 +1,6 @@
 //! Entropic operator through the `conduit validate` cases: identical to BGK where no node passes
 //! the threshold, second order on a smooth flow otherwise, and stable where BGK diverges.
 
-mod common;
-
 use conduit_app::dispatch::{LatticeArg, OperatorArg, OperatorSpec, PrecisionArg, dispatch};
 use conduit_app::report::observed_order;
 use conduit_app::validate::cavity::Cavity;

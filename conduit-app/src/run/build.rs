@@ -1,0 +1,204 @@
+//! From a scene to a run: the derived lattice, the fluid of each force model with its operator,
+//! inlet, outlet and disk coupling, and the particle side with its effect switches.
+
+use std::collections::BTreeSet;
+
+use anyhow::Result;
+use lbm_boundaries::Profile;
+use lbm_core::D2Q9;
+use lbm_particles::{ContactLaw, Disk, DiskCoupling, Exchange, Wall};
+
+use super::fluid::{Channel, DiskLink, FluidSide, NoDisks, shape_of};
+use super::particles::{self, ParticleSetup};
+use super::{Model, Outcome, Phases, Run};
+use crate::dispatch::{OperatorJob, OperatorStats, with_operator};
+use crate::scene::{Derived, ForceModel, Scene, SceneExchange};
+
+fn profile(scene: &Scene, derived: &Derived) -> Profile {
+    let peak = scene.lattice.lattice_velocity;
+    Profile::new(shape_of(scene, derived.dx), peak).ramped(derived.ramp_steps)
+}
+
+/// The channel of one model, built once its operator type is known.
+struct ChannelJob<'a, D> {
+    scene: &'a Scene,
+    derived: &'a Derived,
+    disks: D,
+}
+
+impl<D: DiskLink> OperatorJob<D2Q9, f64> for ChannelJob<'_, D> {
+    type Output = Box<dyn FluidSide>;
+
+    fn run<C: lbm_core::Collision<D2Q9, f64> + Clone + OperatorStats + Send + Sync + 'static>(
+        self,
+        collision: C,
+    ) -> Result<Box<dyn FluidSide>> {
+        let (scene, derived) = (self.scene, self.derived);
+        // The channel starts filled with the inlet profile when there is no ramp (a developed
+        // start); with a ramp it starts at rest.
+        let developed = derived.ramp_steps == 0;
+        Ok(Box::new(Channel::new(
+            derived.nx,
+            derived.ny,
+            collision,
+            profile(scene, derived),
+            scene.inlet.boundary,
+            scene.outlet.boundary,
+            self.disks,
+            developed,
+        )?))
+    }
+}
+
+fn channel<D: DiskLink>(scene: &Scene, derived: &Derived, disks: D) -> Result<Box<dyn FluidSide>> {
+    let spec = scene.lattice.operator_spec(derived.tau);
+    with_operator::<D2Q9, f64, _>(
+        spec,
+        ChannelJob {
+            scene,
+            derived,
+            disks,
+        },
+    )
+}
+
+/// Wall names, in the order of [`walls`].
+pub const WALL_NAMES: [&str; 4] = ["inlet-screen", "outlet-screen", "bed", "roof"];
+
+/// The walls the disks collide with: the bed and the roof, and screens one cell inside the open
+/// ends that hold the disks in the conduit while the fluid passes.
+pub fn walls(nx: usize, ny: usize) -> Vec<Wall> {
+    let mut w = Wall::box_walls(nx as f64, ny as f64).to_vec();
+    w[0].point = [1.0, 0.0];
+    w[1].point = [nx as f64 - 1.0, 0.0];
+    w
+}
+
+impl Run {
+    /// Sets up every model of `scene`.
+    pub fn new(scene: Scene) -> Result<Self> {
+        let derived = scene.derive()?;
+        memory_check(&scene, &derived)?;
+        let dx = derived.dx;
+        let disks: Vec<Disk> = scene
+            .particles
+            .disk
+            .iter()
+            .map(|d| {
+                Disk::at_rest(
+                    [d.x / dx, d.y / dx],
+                    d.radius / dx,
+                    scene.particles.density / scene.fluid.density,
+                )
+            })
+            .collect();
+        let setup = ParticleSetup {
+            disks: disks.clone(),
+            walls: walls(derived.nx, derived.ny),
+            gravity: [0.0, -derived.lattice_gravity],
+            law: ContactLaw {
+                restitution: scene.particles.restitution,
+                friction: scene.particles.friction,
+            },
+            drag: scene.particles.drag_law,
+            lift_coefficient: scene.particles.lift_coefficient,
+            added_mass_coefficient: scene.particles.added_mass_coefficient,
+            viscosity: derived.lattice_viscosity,
+        };
+        let mut models = Vec::new();
+        let mut names = Vec::new();
+        if disks.is_empty() {
+            models.push(Model {
+                fluid: channel(&scene, &derived, NoDisks)?,
+                particles: None,
+                resolved: false,
+                particle_seconds: 0.0,
+                contacts: BTreeSet::new(),
+            });
+            names.push("fluid".to_string());
+        } else {
+            for &m in &scene.particles.force_models {
+                let (fluid, side, resolved) = match m {
+                    ForceModel::Resolved => {
+                        let exchange = match scene.particles.exchange {
+                            SceneExchange::GalileanInvariant => Exchange::GalileanInvariant,
+                            SceneExchange::Ladd => Exchange::Ladd,
+                        };
+                        let coupling = DiskCoupling::new(derived.nx, derived.ny, disks.clone())
+                            .with_exchange(exchange);
+                        (
+                            channel(&scene, &derived, coupling)?,
+                            particles::resolved(&setup, scene.effects),
+                            true,
+                        )
+                    }
+                    ForceModel::Explicit => (
+                        channel(&scene, &derived, NoDisks)?,
+                        particles::explicit(&setup, scene.effects),
+                        false,
+                    ),
+                };
+                models.push(Model {
+                    fluid,
+                    particles: Some(side),
+                    resolved,
+                    particle_seconds: 0.0,
+                    contacts: BTreeSet::new(),
+                });
+                names.push(m.name().to_string());
+            }
+        }
+        let outcome = Outcome {
+            entropic: vec![None; models.len()],
+            models: names,
+            steps: 0,
+            samples: Vec::new(),
+            collisions: Vec::new(),
+            impulses: 0,
+            wall_seconds: 0.0,
+            phases: Phases::default(),
+            failure: None,
+            fields: Vec::new(),
+            interrupted: None,
+            run_id: new_run_id(),
+        };
+        let mut run = Self {
+            scene,
+            derived,
+            models,
+            outcome,
+            base: Phases::default(),
+        };
+        run.record_samples();
+        Ok(run)
+    }
+}
+
+/// A run's identity: the start time and the process, in hex.
+fn new_run_id() -> String {
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_nanos() as u64)
+        .unwrap_or(0);
+    format!("{:016x}", nanos ^ ((std::process::id() as u64) << 40))
+}
+
+/// Refuses a scene whose lattices and trajectory samples do not fit in the available memory,
+/// before anything is allocated.
+fn memory_check(scene: &Scene, derived: &Derived) -> Result<()> {
+    let disks = scene.particles.disk.len() as u128;
+    let models = if disks == 0 {
+        1
+    } else {
+        scene.particles.force_models.len() as u128
+    };
+    // Two lattices of nine f64 populations (with their halo), flags and coupling per cell.
+    let per_cell = 2 * 9 * 8 + 16;
+    let cells = (derived.nx as u128 + 2) * (derived.ny as u128 + 2);
+    let samples = (derived.steps / derived.trajectory_every + 2) as u128 * disks * models;
+    let bytes = models * cells * per_cell + samples * std::mem::size_of::<super::Sample>() as u128;
+    crate::memory::ensure_fits(
+        "lattice.cells_across (with conduit.length and, for the samples, run.trajectory_interval)",
+        bytes,
+    )
+}

@@ -1,0 +1,274 @@
+//! The `conduit scene`, `run` and `resume` commands: their options and what they run.
+
+use std::path::PathBuf;
+
+use anyhow::{Result, bail};
+
+use super::{Options, Run, checkpoint, folder, summary};
+use crate::dispatch::OperatorArg;
+use crate::report::Report;
+use crate::scene::Scene;
+
+/// Case name of the `scene` command's report (its table is not printed: stdout is the scene).
+pub const SCENE_CASE: &str = "conduit-scene";
+
+/// `scene` options.
+#[derive(Debug, Clone, clap::Args)]
+pub struct SceneArgs {
+    /// Print the default scene, commented, to copy and edit.
+    #[arg(long)]
+    pub print_default: bool,
+    /// Check a scene file and print its derived lattice parameters.
+    #[arg(long)]
+    pub check: Option<PathBuf>,
+}
+
+/// `run` options.
+#[derive(Debug, Clone, clap::Args)]
+pub struct RunArgs {
+    /// Scene file (TOML); the default scene when left out.
+    pub scene: Option<PathBuf>,
+    /// Output folder: trajectories.csv, collisions.csv, fields/, trajectories.png, summary.json.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Validate the scene, print the derived lattice parameters, and stop.
+    #[arg(long)]
+    pub dry_run: bool,
+    /// Write a checkpoint into the output folder every N steps.
+    #[arg(long, value_parser = crate::validate::steps, allow_negative_numbers = true)]
+    pub checkpoint_every: Option<u64>,
+    /// No progress display.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Replace another run's outputs in --out (they are removed first; without it such a folder
+    /// is refused).
+    #[arg(long)]
+    pub overwrite: bool,
+    /// Checkpoints kept in --out: older ones are removed after each new one (0: keep all).
+    #[arg(long, default_value_t = DEFAULT_KEEP_CHECKPOINTS, value_parser = crate::validate::count, allow_negative_numbers = true)]
+    pub keep_checkpoints: usize,
+    /// Start a run estimated to take more than 24 hours.
+    #[arg(long)]
+    pub allow_long: bool,
+}
+
+/// Checkpoints kept by default.
+pub const DEFAULT_KEEP_CHECKPOINTS: usize = 2;
+
+/// Estimated wall time above which a run needs `--allow-long` (s).
+pub const LONG_RUN_SECONDS: f64 = 24.0 * 3600.0;
+
+/// `resume` options.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ResumeArgs {
+    /// Checkpoint file.
+    pub checkpoint: PathBuf,
+    /// Output folder (default: the checkpoint's folder).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Write further checkpoints every N steps.
+    #[arg(long, value_parser = crate::validate::steps, allow_negative_numbers = true)]
+    pub checkpoint_every: Option<u64>,
+    /// No progress display.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Replace the outputs of another run in --out (they are removed first).
+    #[arg(long)]
+    pub overwrite: bool,
+    /// Checkpoints kept in the output folder (0: keep all).
+    #[arg(long, default_value_t = DEFAULT_KEEP_CHECKPOINTS, value_parser = crate::validate::count, allow_negative_numbers = true)]
+    pub keep_checkpoints: usize,
+    /// Continue a run estimated to take more than 24 hours.
+    #[arg(long)]
+    pub allow_long: bool,
+}
+
+/// Text for the user: on stdout, or on stderr where stdout carries the JSON report.
+fn say(text: &str, json: bool) {
+    if json {
+        crate::io::err(text);
+    } else {
+        crate::io::out(text);
+    }
+}
+
+/// `conduit scene`.
+pub fn scene(a: &SceneArgs, json: bool) -> Result<Report> {
+    if a.print_default {
+        crate::io::out(crate::scene::DEFAULT_SCENE);
+    }
+    let scene = match &a.check {
+        Some(path) => Scene::from_file(path)?,
+        // Printing the default scene is the whole job; report it as a passed dry run.
+        None if a.print_default => Scene::default(),
+        None => bail!("scene: give --print-default or --check FILE"),
+    };
+    let run = Run::new(scene)?;
+    if a.check.is_some() {
+        say(&summary::describe(&run), json);
+    }
+    let mut report = summary::report(&run);
+    report.case = SCENE_CASE.into();
+    report.passed = true;
+    Ok(report)
+}
+
+/// `conduit run`.
+pub fn run(a: &RunArgs, json: bool) -> Result<Report> {
+    let scene = match &a.scene {
+        Some(path) => Scene::from_file(path)?,
+        None => Scene::default(),
+    };
+    let run = Run::new(scene)?;
+    if a.dry_run {
+        say(&summary::describe(&run), json);
+        say(&estimate(&run).0, json);
+        let mut report = summary::report(&run);
+        report.case = "conduit-dry-run".into();
+        report.passed = true;
+        return Ok(report);
+    }
+    let plan = Plan {
+        out: a.out.clone(),
+        checkpoint_every: a.checkpoint_every,
+        quiet: a.quiet,
+        overwrite: a.overwrite,
+        keep_checkpoints: a.keep_checkpoints,
+        allow_long: a.allow_long,
+        resumed_from: None,
+    };
+    finish(run, &plan, json)
+}
+
+/// `conduit resume`.
+pub fn resume(a: &ResumeArgs, json: bool) -> Result<Report> {
+    let run = checkpoint::read(&a.checkpoint)?;
+    let out = a.out.clone().or_else(|| {
+        a.checkpoint.parent().map(|p| {
+            if p.as_os_str().is_empty() {
+                PathBuf::from(".")
+            } else {
+                p.to_path_buf()
+            }
+        })
+    });
+    let plan = Plan {
+        out,
+        checkpoint_every: a.checkpoint_every,
+        quiet: a.quiet,
+        overwrite: a.overwrite,
+        keep_checkpoints: a.keep_checkpoints,
+        allow_long: a.allow_long,
+        resumed_from: Some(a.checkpoint.clone()),
+    };
+    finish(run, &plan, json)
+}
+
+/// What a run or a resume was asked to do with its outputs.
+struct Plan {
+    out: Option<PathBuf>,
+    checkpoint_every: Option<u64>,
+    quiet: bool,
+    overwrite: bool,
+    keep_checkpoints: usize,
+    allow_long: bool,
+    resumed_from: Option<PathBuf>,
+}
+
+/// Nominal node updates per second and thread of each operator on the conduit grid (measured on
+/// the default scene, 2 threads: BGK/TRT about 150, KBC 90, entropic 22 MLUPS): the basis of
+/// the wall-time estimate, not a promise.
+fn nominal_mlups_per_thread(operator: OperatorArg) -> f64 {
+    match operator {
+        OperatorArg::Bgk | OperatorArg::Trt => 75.0,
+        OperatorArg::Kbc => 45.0,
+        OperatorArg::Entropic => 11.0,
+    }
+}
+
+/// The run's remaining steps and estimated wall time, as a line, and the seconds.
+fn estimate(run: &Run) -> (String, f64) {
+    let d = run.derived();
+    let left = d.steps.saturating_sub(run.outcome().steps);
+    let updates = (d.nx * d.ny) as f64 * left as f64 * run.outcome().models.len() as f64;
+    let threads = rayon::current_num_threads() as f64;
+    let rate = nominal_mlups_per_thread(run.scene().lattice.operator) * threads * 1e6;
+    let seconds = updates / rate;
+    let line = format!(
+        "{left} steps to run, estimated wall time {} ({} model(s), {} threads, at a nominal {:.0} MLUPS)\n",
+        human_duration(seconds),
+        run.outcome().models.len(),
+        threads,
+        rate / 1e6
+    );
+    (line, seconds)
+}
+
+/// A duration in the largest unit that fits.
+pub fn human_duration(seconds: f64) -> String {
+    if seconds < 120.0 {
+        format!("{seconds:.1} s")
+    } else if seconds < 7200.0 {
+        format!("{:.1} min", seconds / 60.0)
+    } else if seconds < 2.0 * 86400.0 {
+        format!("{:.1} h", seconds / 3600.0)
+    } else {
+        format!("{:.1} days", seconds / 86400.0)
+    }
+}
+
+fn finish(mut run: Run, plan: &Plan, json: bool) -> Result<Report> {
+    if plan.checkpoint_every.is_some() && plan.out.is_none() {
+        bail!("--checkpoint-every needs --out DIR (the checkpoints are written there)");
+    }
+    let (line, seconds) = estimate(&run);
+    if seconds > LONG_RUN_SECONDS && !plan.allow_long {
+        bail!(
+            "{}this is more than 24 h: pass --allow-long to start it, or shorten run.duration / lower lattice.cells_across",
+            line
+        );
+    }
+    match &plan.out {
+        Some(out) => folder::prepare(out, &run, plan.overwrite, plan.resumed_from.as_deref())?,
+        None => crate::io::err(
+            "no --out: nothing is written (give --out DIR for trajectories.csv, collisions.csv, fields, trajectories.png and summary.json)\n",
+        ),
+    }
+    if plan.resumed_from.is_some() {
+        crate::io::err(&format!("resuming at step {}\n", run.outcome().steps));
+    }
+    let progress = !plan.quiet;
+    say(&summary::describe(&run), json || !progress);
+    crate::io::err(&line);
+    let options = Options {
+        out: plan.out.clone(),
+        checkpoint_every: plan.checkpoint_every,
+        progress_bar: true,
+        progress,
+        keep_checkpoints: plan.keep_checkpoints,
+        handle_signals: true,
+    };
+    let stepped = run.run_to_end(&options);
+    // Whatever stopped the loop, what was computed is written.
+    let written = match &plan.out {
+        Some(out) => summary::write_all(&mut run, out),
+        None => Ok(()),
+    };
+    if let Some(f) = &run.outcome().failure {
+        crate::io::err(&format!("stopped: {f}\n"));
+    }
+    if let Some(signal) = &run.outcome().interrupted {
+        crate::io::err(&format!(
+            "interrupted by {signal} at step {}: outputs so far written{}\n",
+            run.outcome().steps,
+            if plan.checkpoint_every.is_some() {
+                ", with a last checkpoint (continue with `conduit resume`)"
+            } else {
+                ""
+            }
+        ));
+    }
+    stepped?;
+    written?;
+    Ok(summary::report(&run))
+}

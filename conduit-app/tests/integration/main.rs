@@ -1,0 +1,10 @@
+//! Integration tests of conduit-app, one test binary (each file a module: one link, not one per file).
+
+mod boundaries;
+mod cli;
+mod common;
+mod conduit;
+mod entropic;
+mod particles;
+mod study;
+mod validation;

@@ -1,0 +1,5 @@
+//! Integration tests of lbm-core, one test binary (each file a module: one link, not one per file).
+
+mod common;
+mod invariants;
+mod kernels;

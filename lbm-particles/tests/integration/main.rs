@@ -1,0 +1,5 @@
+//! Integration tests of lbm-particles, one test binary (each file a module: one link, not one per file).
+
+mod contacts;
+mod coupling;
+mod explicit;
