@@ -183,6 +183,17 @@ pub fn dispatch<J: Job>(
     }
 }
 
+/// Runs a two-dimensional `job` (a D2Q9 case) with the precision and operator chosen. Unlike
+/// [`dispatch`] it instantiates the job for D2Q9 alone: a 2D case compiled for the 3D lattices is
+/// dead code that only costs build time.
+pub fn dispatch_2d<J: Job>(
+    precision: PrecisionArg,
+    spec: OperatorSpec,
+    job: J,
+) -> Result<J::Output> {
+    by_precision::<D2Q9, J>(precision, spec, job)
+}
+
 fn by_precision<L: Lattice, J: Job>(
     precision: PrecisionArg,
     spec: OperatorSpec,

@@ -1,15 +1,16 @@
 //! # conduit-app
 //!
 //! The `conduit` command of lbm-rs: validation cases against analytical and published references,
-//! a kernel benchmark, and (to come) the paper's particle-laden conduit run from a scene file. The
-//! library part holds the cases so that tests and benchmarks call exactly what the command runs.
+//! kernel and scene benchmarks, accuracy studies, and the paper's particle-laden conduit run from
+//! a scene file. The library part holds the cases so that tests and benchmarks call exactly what
+//! the command runs; `docs/architecture.md` maps its modules.
 //!
 //! ```
-//! use conduit_app::dispatch::{dispatch, LatticeArg, OperatorArg, OperatorSpec, PrecisionArg};
+//! use conduit_app::dispatch::{LatticeArg, OperatorArg, OperatorSpec, PrecisionArg};
 //! use conduit_app::validate::taylor_green::TaylorGreen;
 //! let spec = OperatorSpec::new(OperatorArg::Bgk, 0.8);
-//! let run = dispatch(LatticeArg::D2q9, PrecisionArg::F64, spec,
-//!     TaylorGreen { n: 16, kernel: lbm_core::Kernel::Simd })?;
+//! let job = TaylorGreen { n: 16, kernel: lbm_core::Kernel::Simd };
+//! let run = job.run_with(LatticeArg::D2q9, PrecisionArg::F64, spec)?;
 //! assert!(run.l2_velocity < 0.03); // 1.96e-2 expected at N = 16 (refdata)
 //! # Ok::<(), anyhow::Error>(())
 //! ```

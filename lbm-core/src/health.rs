@@ -58,8 +58,8 @@ impl HealthError {
 
 fn describe(e: &HealthError) -> String {
     format!(
-        "{}; try the entropic operator, a larger relaxation time, a finer grid or a smaller \
-         lattice velocity",
+        "{}; try a stabilised operator (TRT, or an entropic one if this is not already), a \
+         larger relaxation time, a finer grid or a smaller lattice velocity",
         e.finding()
     )
 }

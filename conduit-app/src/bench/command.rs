@@ -5,7 +5,7 @@ use std::path::Path;
 use anyhow::{Context, Result, bail};
 
 use super::{Bench, default_steps, report, scene_report};
-use crate::dispatch::{LatticeArg, PrecisionArg, dispatch};
+use crate::dispatch::{LatticeArg, PrecisionArg, dispatch, dispatch_2d};
 use crate::report::{Provenance, Report};
 use crate::run::Run;
 use crate::scene::Scene;
@@ -83,7 +83,7 @@ fn bench_scene(path: &Path, a: &Args) -> Result<Report> {
         rounds: a.rounds,
         steps,
     };
-    let result = dispatch(LatticeArg::D2q9, PrecisionArg::F64, spec, job)?;
+    let result = dispatch_2d(PrecisionArg::F64, spec, job)?;
     let mut report = scene_report(&result, operator.name(), n);
     report.stamp(&Provenance::conduit(operator.name()));
     if let Some(obj) = report.details.as_object_mut() {

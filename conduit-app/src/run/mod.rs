@@ -189,9 +189,14 @@ fn health_advice(operator: OperatorArg, disk_limit: bool, derived: &Derived) -> 
             derived.ny
         ),
         OperatorArg::Entropic | OperatorArg::Kbc => format!(
-            "; this scene already uses an entropic operator: raise lattice.cells_across (now {}) so that tau - 1/2 = {:.1e} grows with the resolution",
+            "; this scene already uses an entropic operator: raise lattice.cells_across (now {}) so that tau - 1/2 = {:.1e} grows with the resolution, or try lattice.operator = \"{}\"",
             derived.ny,
-            derived.tau - 0.5
+            derived.tau - 0.5,
+            if operator == OperatorArg::Kbc {
+                "entropic"
+            } else {
+                "kbc"
+            }
         ),
         _ => "; set lattice.operator = \"kbc\" (entropic)".to_string(),
     }
@@ -340,11 +345,7 @@ impl Run {
                         && near.is_some()
                         && matches!(operator, OperatorArg::Entropic | OperatorArg::Kbc);
                     let advice = health_advice(operator, disk_limit, &self.derived);
-                    let finding = if disk_limit {
-                        e.finding()
-                    } else {
-                        e.to_string()
-                    };
+                    let finding = e.finding();
                     let near = near.unwrap_or_default();
                     self.outcome.failure = Some(format!(
                         "model {}: {finding} (time {:.4} s){near}{advice}",

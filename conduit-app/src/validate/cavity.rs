@@ -14,7 +14,7 @@ use lbm_core::{Collision, Grid, Kernel, Lattice, Real, Simulation};
 use serde_json::json;
 
 use super::{OperatorArgs, blank_report, check_grid_memory, check_n, run_to_steady};
-use crate::dispatch::{Job, LatticeArg, OperatorStats, dispatch};
+use crate::dispatch::{Job, LatticeArg, OperatorSpec, OperatorStats, PrecisionArg, dispatch_2d};
 use crate::report::Report;
 
 /// Reference cited in the report.
@@ -84,6 +84,14 @@ pub fn tau_for_lid(re: f64, n: usize, u_lid: f64) -> f64 {
     3.0 * u_lid * n as f64 / re + 0.5
 }
 
+impl Cavity {
+    /// Runs with the precision and operator chosen at run time, on D2Q9 (a plain function:
+    /// its instantiations are compiled once, in this crate).
+    pub fn run_with(self, precision: PrecisionArg, spec: OperatorSpec) -> Result<Report> {
+        crate::dispatch::dispatch_2d(precision, spec, self)
+    }
+}
+
 impl Job for Cavity {
     type Output = Report;
 
@@ -124,7 +132,7 @@ impl Job for Cavity {
                         wall_seconds: timed.wall_seconds,
                         residual: f64::NAN,
                         probe: probe(&sim),
-                        failure: Some(super::failure_json(&e)),
+                        failure: Some(super::failure_json(&e, sim.collision().name())),
                     }
                 } else {
                     let mut rest = run_to_steady(&mut sim, probe, steps - before, 0.0, 1, None);
@@ -341,7 +349,7 @@ pub fn execute(a: &Args) -> Result<Report> {
         u_lid: a.lid,
         steps: a.steps,
     };
-    let mut report = dispatch(LatticeArg::D2q9, a.op.precision, sp, job)?;
+    let mut report = dispatch_2d(a.op.precision, sp, job)?;
     report.stamp(&a.op.provenance(LatticeArg::D2q9));
     report.judge();
     Ok(report)

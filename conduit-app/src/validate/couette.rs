@@ -11,7 +11,7 @@ use lbm_core::{Collision, Grid, Kernel, Lattice, Real, Simulation};
 use serde_json::json;
 
 use super::{OperatorArgs, blank_report, check_grid_memory, check_n, relative_l2, run_to_steady};
-use crate::dispatch::{Job, LatticeArg, OperatorStats, dispatch};
+use crate::dispatch::{Job, LatticeArg, OperatorSpec, OperatorStats, PrecisionArg, dispatch_2d};
 use crate::report::Report;
 
 /// Reference cited in the report.
@@ -27,6 +27,14 @@ pub struct Couette {
     pub n: usize,
     /// Code path.
     pub kernel: Kernel,
+}
+
+impl Couette {
+    /// Runs with the precision and operator chosen at run time, on D2Q9 (a plain function:
+    /// its instantiations are compiled once, in this crate).
+    pub fn run_with(self, precision: PrecisionArg, spec: OperatorSpec) -> Result<Report> {
+        crate::dispatch::dispatch_2d(precision, spec, self)
+    }
 }
 
 impl Job for Couette {
@@ -118,7 +126,7 @@ pub fn execute(a: &Args) -> Result<Report> {
         n: a.n,
         kernel: a.op.kernel.into(),
     };
-    let mut report = dispatch(LatticeArg::D2q9, a.op.precision, sp, job)?;
+    let mut report = dispatch_2d(a.op.precision, sp, job)?;
     report.stamp(&a.op.provenance(LatticeArg::D2q9));
     report.judge();
     Ok(report)

@@ -21,7 +21,7 @@ use lbm_core::{CellFlags, Collision, Grid, Kernel, Lattice, Real, Simulation};
 use serde_json::json;
 
 use super::{OperatorArgs, blank_report, check_grid_memory, check_n, run_to_steady};
-use crate::dispatch::{Job, LatticeArg, OperatorStats, dispatch};
+use crate::dispatch::{Job, LatticeArg, OperatorSpec, OperatorStats, PrecisionArg, dispatch_2d};
 use crate::report::Report;
 
 /// Reference cited in the report.
@@ -81,6 +81,14 @@ pub struct Cylinder {
     pub wall: WallRule,
     /// Peak inlet velocity, lattice units.
     pub u_peak: f64,
+}
+
+impl Cylinder {
+    /// Runs with the precision and operator chosen at run time, on D2Q9 (a plain function:
+    /// its instantiations are compiled once, in this crate).
+    pub fn run_with(self, precision: PrecisionArg, spec: OperatorSpec) -> Result<Report> {
+        crate::dispatch::dispatch_2d(precision, spec, self)
+    }
 }
 
 impl Job for Cylinder {
@@ -196,7 +204,7 @@ impl Job for Cylinder {
                         && let Err(e) =
                             sim.health_fluid(lbm_core::health::DEFAULT_MACH_LIMIT, &flags)
                     {
-                        failure = Some(super::failure_json(&e));
+                        failure = Some(super::failure_json(&e, sim.collision().name()));
                         break;
                     }
                     if step >= measure_from {
@@ -321,7 +329,7 @@ pub fn execute(a: &Args) -> Result<Report> {
         },
         u_peak: a.u_peak,
     };
-    let mut report = dispatch(LatticeArg::D2q9, a.op.precision, sp, job)?;
+    let mut report = dispatch_2d(a.op.precision, sp, job)?;
     report.stamp(&a.op.provenance(LatticeArg::D2q9));
     report.judge();
     Ok(report)

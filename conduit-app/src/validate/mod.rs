@@ -113,12 +113,34 @@ where
     }
 }
 
-/// The JSON description of a health failure.
-pub fn failure_json(e: &HealthError) -> serde_json::Value {
+/// What to try after a health failure under `operator` (a collision's `name()`): never the
+/// operator that failed.
+pub fn health_advice(operator: &str) -> &'static str {
+    match operator {
+        "bgk" => {
+            "try --operator trt, kbc or entropic (the entropic family is the stabilised one), a larger relaxation time, a finer grid or a smaller lattice velocity"
+        }
+        "trt" => {
+            "try --operator kbc or entropic (entropic stabilisation), a larger relaxation time, a finer grid or a smaller lattice velocity"
+        }
+        "entropic" => {
+            "try --operator kbc (the KBC entropic multi-relaxation), a finer grid, a larger relaxation time or a smaller lattice velocity"
+        }
+        "kbc" => {
+            "try --operator entropic (the alpha entropic operator), a finer grid, a larger relaxation time or a smaller lattice velocity"
+        }
+        _ => {
+            "try another operator, a finer grid, a larger relaxation time or a smaller lattice velocity"
+        }
+    }
+}
+
+/// The JSON description of a health failure under `operator` (a collision's `name()`).
+pub fn failure_json(e: &HealthError, operator: &str) -> serde_json::Value {
     serde_json::json!({
         "step": e.step,
         "cell": e.cell,
-        "message": e.to_string(),
+        "message": format!("{}; {}", e.finding(), health_advice(operator)),
     })
 }
 
@@ -161,7 +183,7 @@ where
         steps += timed.steps;
         wall += timed.wall_seconds;
         if let Some(e) = timed.failure {
-            failure = Some(failure_json(&e));
+            failure = Some(failure_json(&e, sim.collision().name()));
             break;
         }
         let current = probe(sim);

@@ -23,7 +23,9 @@ use lbm_core::{Collision, Grid, Kernel, Lattice, Real, Simulation, UniformForce}
 use serde_json::json;
 
 use super::{OperatorArgs, blank_report, check_grid_memory, check_n, relative_l2, run_to_steady};
-use crate::dispatch::{Job, LatticeArg, OperatorArg, OperatorStats, dispatch};
+use crate::dispatch::{
+    Job, LatticeArg, OperatorArg, OperatorSpec, OperatorStats, PrecisionArg, dispatch_2d,
+};
 use crate::report::{Report, expect_second_order};
 
 /// Reference cited in the reports.
@@ -94,6 +96,14 @@ pub struct Poiseuille {
     pub kernel: Kernel,
     /// Body force or pressure difference.
     pub drive: Drive,
+}
+
+impl Poiseuille {
+    /// Runs with the precision and operator chosen at run time, on D2Q9 (a plain function:
+    /// its instantiations are compiled once, in this crate).
+    pub fn run_with(self, precision: PrecisionArg, spec: OperatorSpec) -> Result<PoiseuilleRun> {
+        crate::dispatch::dispatch_2d(precision, spec, self)
+    }
 }
 
 impl Job for Poiseuille {
@@ -342,7 +352,7 @@ pub fn execute(a: &Args) -> Result<Report> {
             kernel: a.op.kernel.into(),
             drive: a.drive,
         };
-        runs.push(dispatch(LatticeArg::D2q9, a.op.precision, sp, job)?);
+        runs.push(dispatch_2d(a.op.precision, sp, job)?);
     }
     let exact_scheme = exact && a.drive == Drive::Body;
     let mut report = report(

@@ -224,7 +224,7 @@ impl SettlingCase {
             if step % 200 == 0 || step == steps {
                 sim.halo().disks.mark_flags(&mut flags);
                 if let Err(e) = sim.health_fluid(lbm_core::health::DEFAULT_MACH_LIMIT, &flags) {
-                    run.failure = Some(e.to_string());
+                    run.failure = Some(format!("{}; {}", e.finding(), super::health_advice("bgk")));
                     run.steps = step;
                     break;
                 }

@@ -16,7 +16,7 @@ use super::{
     OperatorArgs, blank_report, check_grid_memory, check_n, entropic_json, failure_json,
     run_checked,
 };
-use crate::dispatch::{Job, LatticeArg, OperatorStats, dispatch};
+use crate::dispatch::{Job, LatticeArg, OperatorSpec, OperatorStats, PrecisionArg, dispatch_2d};
 use crate::report::Report;
 
 /// Reference cited in the report.
@@ -79,6 +79,14 @@ fn kinetic_energy<L: Lattice, T: Real, C: Collision<L, T>>(sim: &Simulation<L, T
     e
 }
 
+impl ShearLayer {
+    /// Runs with the precision and operator chosen at run time, on D2Q9 (a plain function:
+    /// its instantiations are compiled once, in this crate).
+    pub fn run_with(self, precision: PrecisionArg, spec: OperatorSpec) -> Result<Report> {
+        crate::dispatch::dispatch_2d(precision, spec, self)
+    }
+}
+
 impl Job for ShearLayer {
     type Output = Report;
 
@@ -120,7 +128,7 @@ impl Job for ShearLayer {
             "re": self.re, "tau": self.tau(), "kappa": self.kappa, "delta": self.delta,
             "u0": self.u0, "periods": self.periods, "steps_planned": steps,
             "diverged_at_step": timed.failure.as_ref().map(|e| e.step),
-            "health_failure": timed.failure.as_ref().map(failure_json),
+            "health_failure": timed.failure.as_ref().map(|e| failure_json(e, sim.collision().name())),
         });
         if let Some(stats) = entropic_json(sim.collision(), timed.steps, (n * n) as u64) {
             details["entropic"] = stats;
@@ -194,7 +202,7 @@ pub fn execute(a: &Args) -> Result<Report> {
         job.tau(),
         "--re with --n and --u0 (lower --re or refine the grid)",
     )?;
-    let mut report = dispatch(LatticeArg::D2q9, a.op.precision, sp, job)?;
+    let mut report = dispatch_2d(a.op.precision, sp, job)?;
     report.stamp(&a.op.provenance(LatticeArg::D2q9));
     report.judge();
     Ok(report)

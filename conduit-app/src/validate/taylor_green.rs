@@ -15,7 +15,7 @@ use super::{
     OperatorArgs, blank_report, check_grid_memory, check_n, entropic_json, failure_json,
     run_checked,
 };
-use crate::dispatch::{Job, LatticeArg, OperatorStats, dispatch};
+use crate::dispatch::{Job, LatticeArg, OperatorSpec, OperatorStats, PrecisionArg, dispatch};
 use crate::report::{Report, expect_second_order};
 
 /// Reference cited in the reports.
@@ -49,6 +49,19 @@ pub struct TaylorGreen {
     pub n: usize,
     /// Code path.
     pub kernel: Kernel,
+}
+
+impl TaylorGreen {
+    /// Runs with the lattice, precision and operator chosen at run time (a plain function: its
+    /// instantiations are compiled once, in this crate).
+    pub fn run_with(
+        self,
+        lattice: LatticeArg,
+        precision: PrecisionArg,
+        spec: OperatorSpec,
+    ) -> Result<TgRun> {
+        crate::dispatch::dispatch(lattice, precision, spec, self)
+    }
 }
 
 impl Job for TaylorGreen {
@@ -132,7 +145,10 @@ impl Job for TaylorGreen {
             } else {
                 measured_rate / (2.0 * nu * k * k)
             },
-            failure: timed.failure.as_ref().map(failure_json),
+            failure: timed
+                .failure
+                .as_ref()
+                .map(|e| failure_json(e, sim.collision().name())),
             entropic: entropic_json(sim.collision(), timed.steps, g.cells() as u64),
         })
     }

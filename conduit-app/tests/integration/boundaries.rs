@@ -3,7 +3,7 @@
 use crate::common;
 
 use common::{cavity_report, spec};
-use conduit_app::dispatch::{LatticeArg, OperatorArg, PrecisionArg, dispatch};
+use conduit_app::dispatch::{OperatorArg, PrecisionArg};
 use conduit_app::validate::couette::Couette;
 use conduit_app::validate::poiseuille::{self, Drive, Poiseuille};
 use lbm_core::Kernel;
@@ -18,15 +18,11 @@ fn couette_matches_the_linear_profile() {
         (OperatorArg::Bgk, 0.55),
         (OperatorArg::Trt, 1.3),
     ] {
-        let report = dispatch(
-            LatticeArg::D2q9,
-            PrecisionArg::F64,
-            spec(op, tau),
-            Couette {
-                n: 32,
-                kernel: Kernel::Simd,
-            },
-        )
+        let report = (Couette {
+            n: 32,
+            kernel: Kernel::Simd,
+        })
+        .run_with(PrecisionArg::F64, spec(op, tau))
         .unwrap();
         let l2 = report.error["l2_velocity"];
         assert!(l2 < 1e-6, "{op:?} tau {tau}: {l2}");
@@ -44,16 +40,12 @@ fn zou_he_pressure_poiseuille_matches_the_profile() {
         (OperatorArg::Bgk, poiseuille::exact_tau()),
         (OperatorArg::Trt, 0.8),
     ] {
-        let run = dispatch(
-            LatticeArg::D2q9,
-            PrecisionArg::F64,
-            spec(op, tau),
-            Poiseuille {
-                n: 32,
-                kernel: Kernel::Simd,
-                drive: Drive::Pressure,
-            },
-        )
+        let run = (Poiseuille {
+            n: 32,
+            kernel: Kernel::Simd,
+            drive: Drive::Pressure,
+        })
+        .run_with(PrecisionArg::F64, spec(op, tau))
         .unwrap();
         assert!(run.failure.is_none());
         let realised = run.l2_velocity_realised_gradient.unwrap();
@@ -87,20 +79,19 @@ fn cylinder_2d1_drag_and_lift() {
     use conduit_app::validate::cylinder::{self, Cylinder, CylinderCase};
     let n = 20;
     let u_peak = cylinder::U_PEAK;
-    let report = dispatch(
-        LatticeArg::D2q9,
+    let report = (Cylinder {
+        case: CylinderCase::Steady,
+        n,
+        kernel: Kernel::Simd,
+        wall: lbm_boundaries::WallRule::Interpolated,
+        u_peak,
+    })
+    .run_with(
         PrecisionArg::F64,
         spec(
             OperatorArg::Bgk,
             cylinder::tau_for(CylinderCase::Steady, n, u_peak),
         ),
-        Cylinder {
-            case: CylinderCase::Steady,
-            n,
-            kernel: Kernel::Simd,
-            wall: lbm_boundaries::WallRule::Interpolated,
-            u_peak,
-        },
     )
     .unwrap();
     assert!(report.stable);

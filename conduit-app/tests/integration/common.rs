@@ -2,7 +2,7 @@
 
 #![allow(dead_code)]
 
-use conduit_app::dispatch::{LatticeArg, OperatorArg, OperatorSpec, PrecisionArg, dispatch};
+use conduit_app::dispatch::{OperatorArg, OperatorSpec, PrecisionArg};
 use conduit_app::report::Report;
 use conduit_app::validate::cavity::{self, Cavity};
 use lbm_core::Kernel;
@@ -14,18 +14,17 @@ pub fn spec(operator: OperatorArg, tau: f64) -> OperatorSpec {
 
 /// The N = 129 BGK f64 cavity at Reynolds number `re`, as `conduit validate cavity` runs it.
 pub fn cavity_report(re: f64) -> Report {
-    dispatch(
-        LatticeArg::D2q9,
+    (Cavity {
+        n: 129,
+        re,
+        kernel: Kernel::Simd,
+        out: None,
+        u_lid: cavity::U_LID,
+        steps: None,
+    })
+    .run_with(
         PrecisionArg::F64,
         spec(OperatorArg::Bgk, cavity::tau_for(re, 129)),
-        Cavity {
-            n: 129,
-            re,
-            kernel: Kernel::Simd,
-            out: None,
-            u_lid: cavity::U_LID,
-            steps: None,
-        },
     )
     .unwrap()
 }

@@ -232,6 +232,8 @@ fn resume_after_a_checkpoint_is_bit_for_bit() {
         whole.to_str().unwrap(),
         "--checkpoint-every",
         "100",
+        "--keep-checkpoints",
+        "0",
         "--quiet",
     ]);
     assert!(

@@ -1,7 +1,7 @@
 //! Entropic operator through the `conduit validate` cases: identical to BGK where no node passes
 //! the threshold, second order on a smooth flow otherwise, and stable where BGK diverges.
 
-use conduit_app::dispatch::{LatticeArg, OperatorArg, OperatorSpec, PrecisionArg, dispatch};
+use conduit_app::dispatch::{LatticeArg, OperatorArg, OperatorSpec, PrecisionArg};
 use conduit_app::report::observed_order;
 use conduit_app::validate::cavity::Cavity;
 use conduit_app::validate::shear_layer::ShearLayer;
@@ -20,7 +20,9 @@ fn taylor_green(spec: OperatorSpec, n: usize) -> conduit_app::validate::taylor_g
         n,
         kernel: Kernel::Simd,
     };
-    dispatch(LatticeArg::D2q9, PrecisionArg::F64, spec, job).unwrap()
+    (job)
+        .run_with(LatticeArg::D2q9, PrecisionArg::F64, spec)
+        .unwrap()
 }
 
 /// Taylor-Green, tau 0.8 (analytical decaying vortex): with a threshold no node reaches the
@@ -58,7 +60,7 @@ fn shear_layer(op: OperatorArg, re: f64) -> conduit_app::report::Report {
     };
     let mut spec = OperatorSpec::new(op, job.tau());
     spec.threshold = lbm_entropic::DEFAULT_THRESHOLD;
-    dispatch(LatticeArg::D2q9, PrecisionArg::F64, spec, job).unwrap()
+    (job).run_with(PrecisionArg::F64, spec).unwrap()
 }
 
 /// Double shear layer, N = 64, Re = 30000 (kappa 80, delta 0.05, u0 0.04; Minion & Brown 1997):
@@ -85,13 +87,9 @@ fn lbmpy_cavity(op: OperatorArg) -> conduit_app::report::Report {
         u_lid: 0.05,
         steps: Some(1000),
     };
-    dispatch(
-        LatticeArg::D2q9,
-        PrecisionArg::F64,
-        OperatorSpec::new(op, 1.0 / 1.9999),
-        job,
-    )
-    .unwrap()
+    (job)
+        .run_with(PrecisionArg::F64, OperatorSpec::new(op, 1.0 / 1.9999))
+        .unwrap()
 }
 
 /// lbmpy's entropic test case (lbmpy_tests/test_entropic.py test_entropic_methods, refdata/entropic_lbm_reference.csv: 40^2 cavity, omega 1.9999, lid 0.05,

@@ -5,6 +5,8 @@ mod cli;
 mod common;
 mod conduit;
 mod entropic;
+mod faults;
 mod particles;
+mod scene_fuzz;
 mod study;
 mod validation;

@@ -3,7 +3,7 @@
 use crate::common;
 
 use common::spec;
-use conduit_app::dispatch::{LatticeArg, OperatorArg, PrecisionArg, dispatch};
+use conduit_app::dispatch::{LatticeArg, OperatorArg, PrecisionArg};
 use conduit_app::report::observed_order;
 use conduit_app::validate::poiseuille::{self, Drive, Poiseuille};
 use conduit_app::validate::taylor_green::{CONVERGENCE_NS, TaylorGreen};
@@ -22,7 +22,8 @@ fn taylor_green_is_second_order_for_bgk_and_trt() {
                     n,
                     kernel: Kernel::Simd,
                 };
-                dispatch(LatticeArg::D2q9, PrecisionArg::F64, spec(op, 0.8), job)
+                (job)
+                    .run_with(LatticeArg::D2q9, PrecisionArg::F64, spec(op, 0.8))
                     .unwrap()
                     .l2_velocity
             })
@@ -49,7 +50,9 @@ fn three_d_lattices_decay_at_the_analytical_rate() {
             n: 32,
             kernel: Kernel::Simd,
         };
-        let run = dispatch(lattice, PrecisionArg::F64, spec(OperatorArg::Bgk, 0.8), job).unwrap();
+        let run = (job)
+            .run_with(lattice, PrecisionArg::F64, spec(OperatorArg::Bgk, 0.8))
+            .unwrap();
         assert!(
             (run.decay_rate_ratio - 1.0).abs() < 0.02,
             "{lattice:?}: ratio {}",
@@ -63,28 +66,23 @@ fn three_d_lattices_decay_at_the_analytical_rate() {
 /// magic 3/16 at any tau (Ginzburg & d'Humieres 2003; refdata: relL2 1.6e-12 at N = 8).
 #[test]
 fn poiseuille_is_exact_at_magic_three_sixteenths() {
-    let bgk = dispatch(
-        LatticeArg::D2q9,
+    let bgk = (Poiseuille {
+        n: 16,
+        kernel: Kernel::Simd,
+        drive: Drive::Body,
+    })
+    .run_with(
         PrecisionArg::F64,
         spec(OperatorArg::Bgk, poiseuille::exact_tau()),
-        Poiseuille {
-            n: 16,
-            kernel: Kernel::Simd,
-            drive: Drive::Body,
-        },
     )
     .unwrap();
     assert!(bgk.l2_velocity < 1e-10, "BGK: {}", bgk.l2_velocity);
-    let trt = dispatch(
-        LatticeArg::D2q9,
-        PrecisionArg::F64,
-        spec(OperatorArg::Trt, 0.7),
-        Poiseuille {
-            n: 16,
-            kernel: Kernel::Scalar,
-            drive: Drive::Body,
-        },
-    )
+    let trt = (Poiseuille {
+        n: 16,
+        kernel: Kernel::Scalar,
+        drive: Drive::Body,
+    })
+    .run_with(PrecisionArg::F64, spec(OperatorArg::Trt, 0.7))
     .unwrap();
     assert!(trt.l2_velocity < 1e-10, "TRT: {}", trt.l2_velocity);
 }
@@ -97,16 +95,12 @@ fn poiseuille_is_second_order_elsewhere() {
         let errs: Vec<f64> = ns
             .iter()
             .map(|&n| {
-                dispatch(
-                    LatticeArg::D2q9,
-                    PrecisionArg::F64,
-                    spec(OperatorArg::Bgk, tau),
-                    Poiseuille {
-                        n,
-                        kernel: Kernel::Simd,
-                        drive: Drive::Body,
-                    },
-                )
+                (Poiseuille {
+                    n,
+                    kernel: Kernel::Simd,
+                    drive: Drive::Body,
+                })
+                .run_with(PrecisionArg::F64, spec(OperatorArg::Bgk, tau))
                 .unwrap()
                 .l2_velocity
             })
