@@ -301,6 +301,8 @@ pub fn read(path: &Path) -> Result<Run> {
         r.left
     );
     run.outcome = header.outcome;
+    // A checkpoint written on a signal records it; the resumed run has not been interrupted.
+    run.outcome.interrupted = None;
     // Phase times before the restart; this process adds its own.
     run.base = Phases {
         output: 0.0,

@@ -198,7 +198,10 @@ fn health_advice(operator: OperatorArg, disk_limit: bool, derived: &Derived) -> 
                 "kbc"
             }
         ),
-        _ => "; set lattice.operator = \"kbc\" (entropic)".to_string(),
+        _ => format!(
+            "; set lattice.operator = \"kbc\" or \"entropic\" (the entropic family), or use a finer grid (raise lattice.cells_across, now {})",
+            derived.ny
+        ),
     }
 }
 

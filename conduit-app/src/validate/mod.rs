@@ -19,42 +19,45 @@ use crate::dispatch::{
 };
 use crate::report::Provenance;
 
-/// The validation cases, each with its own options (`conduit validate CASE`): one line here per
-/// case, and the case's module holds the rest.
-#[derive(Debug, clap::Subcommand)]
-pub enum Case {
-    /// Decaying Taylor-Green vortex (relative L2 velocity error, observed order).
-    TaylorGreen(taylor_green::Args),
-    /// Channel flow between halfway bounce-back walls, body-force or pressure driven.
-    Poiseuille(poiseuille::Args),
-    /// Plane Couette flow: moving top wall, linear profile.
-    Couette(couette::Args),
-    /// Lid-driven cavity against Ghia, Ghia & Shin (1982).
-    Cavity(cavity::Args),
-    /// Flow past a cylinder, Schaefer & Turek (1996) 2D-1 / 2D-2.
-    Cylinder(cylinder::Args),
-    /// Double periodic shear layer: stability at high Reynolds number.
-    ShearLayer(shear_layer::Args),
-    /// One disk settling in a closed box of water, by grid refinement.
-    Sedimentation(particles::SedimentationArgs),
-    /// Two disks: drafting, kissing and tumbling.
-    Dkt(particles::DktArgs),
+/// Declares the validation cases: one entry each (its doc line, its options type and its
+/// `execute`), from which the `Case` subcommand enum and its router are made.
+macro_rules! cases {
+    ($( $(#[$doc:meta])* $variant:ident($args:ty => $execute:path), )*) => {
+        /// The validation cases, each with its own options (`conduit validate CASE`).
+        #[derive(Debug, clap::Subcommand)]
+        pub enum Case {
+            $( $(#[$doc])* $variant($args), )*
+        }
+
+        impl Case {
+            /// Runs the case (inside the caller's thread pool) and returns its judged report.
+            pub fn execute(&self) -> Result<crate::report::Report> {
+                match self {
+                    $( Case::$variant(a) => $execute(a), )*
+                }
+            }
+        }
+    };
 }
 
-impl Case {
-    /// Runs the case (inside the caller's thread pool) and returns its judged report.
-    pub fn execute(&self) -> Result<crate::report::Report> {
-        match self {
-            Case::TaylorGreen(a) => taylor_green::execute(a),
-            Case::Poiseuille(a) => poiseuille::execute(a),
-            Case::Couette(a) => couette::execute(a),
-            Case::Cavity(a) => cavity::execute(a),
-            Case::Cylinder(a) => cylinder::execute(a),
-            Case::ShearLayer(a) => shear_layer::execute(a),
-            Case::Sedimentation(a) => particles::sedimentation_command(a),
-            Case::Dkt(a) => particles::dkt_command(a),
-        }
-    }
+// Adding a case: its module above, and one entry here.
+cases! {
+    /// Decaying Taylor-Green vortex (relative L2 velocity error, observed order).
+    TaylorGreen(taylor_green::Args => taylor_green::execute),
+    /// Channel flow between halfway bounce-back walls, body-force or pressure driven.
+    Poiseuille(poiseuille::Args => poiseuille::execute),
+    /// Plane Couette flow: moving top wall, linear profile.
+    Couette(couette::Args => couette::execute),
+    /// Lid-driven cavity against Ghia, Ghia & Shin (1982).
+    Cavity(cavity::Args => cavity::execute),
+    /// Flow past a cylinder, Schaefer & Turek (1996) 2D-1 / 2D-2.
+    Cylinder(cylinder::Args => cylinder::execute),
+    /// Double periodic shear layer: stability at high Reynolds number.
+    ShearLayer(shear_layer::Args => shear_layer::execute),
+    /// One disk settling in a closed box of water, by grid refinement.
+    Sedimentation(particles::SedimentationArgs => particles::sedimentation_command),
+    /// Two disks: drafting, kissing and tumbling.
+    Dkt(particles::DktArgs => particles::dkt_command),
 }
 
 /// How often (in steps) the validation runs check numerical health.
@@ -322,7 +325,7 @@ impl OperatorArgs {
     pub fn spec(&self, tau: f64, tau_source: &str) -> Result<OperatorSpec> {
         if !(tau > 0.5 && tau.is_finite()) {
             bail!(
-                "{tau_source} gives tau = {tau}, out of range: the relaxation time must be a finite value > 0.5 (viscosity nu = (tau - 1/2)/3 > 0)"
+                "{tau_source} gives tau = {tau}, out of range: the relaxation time must be > 0.5 and finite (viscosity nu = (tau - 1/2)/3 > 0)"
             );
         }
         if !(self.magic > 0.0 && self.magic.is_finite()) {

@@ -320,9 +320,8 @@ fn interrupted(args: &[&str], signal: &str, after: f64) -> Output {
 #[test]
 fn sigint_keeps_the_samples_and_a_checkpointed_run_resumes_bit_for_bit() {
     let dir = tmp("signal");
-    // The default scene, three times longer than usual (about 15 s of stepping).
+    // The default scene (more than 10 s of stepping on 2 cores, 3600 steps), without fields.
     let mut v: toml::Value = toml::from_str(conduit_app::scene::DEFAULT_SCENE).unwrap();
-    v["run"]["duration"] = toml::Value::Float(1.8);
     v["run"]["field_interval"] = toml::Value::Float(0.0);
     let scene = write_scene(&dir, &toml::to_string(&v).unwrap());
     let cut = dir.join("cut");
@@ -350,7 +349,7 @@ fn sigint_keeps_the_samples_and_a_checkpointed_run_resumes_bit_for_bit() {
         .count();
     assert!(rows > 13, "samples so far kept: {rows} lines");
     let steps = summary["steps"].as_u64().unwrap();
-    assert!(steps < 10_800, "stopped early: {steps}");
+    assert!(steps < 3600, "stopped early: {steps}");
     // The last checkpoint is at the interrupted step; resuming it finishes the run exactly as an
     // uninterrupted one.
     let last = cut.join(format!("checkpoint_{steps:010}.ckpt"));
@@ -373,9 +372,7 @@ fn sigint_keeps_the_samples_and_a_checkpointed_run_resumes_bit_for_bit() {
 #[test]
 fn sigterm_exits_143_with_the_outputs_written() {
     let dir = tmp("sigterm");
-    let mut v: toml::Value = toml::from_str(conduit_app::scene::DEFAULT_SCENE).unwrap();
-    v["run"]["duration"] = toml::Value::Float(1.8);
-    let scene = write_scene(&dir, &toml::to_string(&v).unwrap());
+    let scene = write_scene(&dir, conduit_app::scene::DEFAULT_SCENE);
     let o = dir.join("o");
     let out = interrupted(
         &[
