@@ -177,7 +177,8 @@ mod tests {
             }
         }
         let specials = [0.0, -1.0, f64::NAN, f64::INFINITY, -0.0, f64::NEG_INFINITY];
-        let mut block = vec![1.0; lanes.max(specials.len())];
+        // Whole SIMD blocks: 4 lanes on AVX2 need two blocks for the six specials.
+        let mut block = vec![1.0; specials.len().div_ceil(lanes) * lanes];
         block[..specials.len()].copy_from_slice(&specials);
         for start in (0..block.len()).step_by(lanes) {
             let got = SimdF64::<S>::load(simd, &block[start..]).ln();

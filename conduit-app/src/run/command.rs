@@ -34,20 +34,29 @@ pub struct RunArgs {
     /// Validate the scene, print the derived lattice parameters, and stop.
     #[arg(long)]
     pub dry_run: bool,
+    /// Checkpoints, display, folder and length options.
+    #[command(flatten)]
+    pub run: RunOptions,
+}
+
+/// Options `run` and `resume` share.
+#[derive(Debug, Clone, clap::Args)]
+pub struct RunOptions {
     /// Write a checkpoint into the output folder every N steps.
     #[arg(long, value_parser = crate::validate::steps, allow_negative_numbers = true)]
     pub checkpoint_every: Option<u64>,
     /// No progress display.
     #[arg(long)]
     pub quiet: bool,
-    /// Replace another run's outputs in --out (they are removed first; without it such a folder
-    /// is refused).
+    /// Replace another run's outputs in the output folder (they are removed first; without it
+    /// such a folder is refused).
     #[arg(long)]
     pub overwrite: bool,
-    /// Checkpoints kept in --out: older ones are removed after each new one (0: keep all).
+    /// Checkpoints kept in the output folder: older ones are removed after each new one (0: keep
+    /// all).
     #[arg(long, default_value_t = DEFAULT_KEEP_CHECKPOINTS, value_parser = crate::validate::count, allow_negative_numbers = true)]
     pub keep_checkpoints: usize,
-    /// Start a run estimated to take more than 24 hours.
+    /// Start (or continue) a run estimated to take more than 24 hours.
     #[arg(long)]
     pub allow_long: bool,
 }
@@ -66,21 +75,9 @@ pub struct ResumeArgs {
     /// Output folder (default: the checkpoint's folder).
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Write further checkpoints every N steps.
-    #[arg(long, value_parser = crate::validate::steps, allow_negative_numbers = true)]
-    pub checkpoint_every: Option<u64>,
-    /// No progress display.
-    #[arg(long)]
-    pub quiet: bool,
-    /// Replace the outputs of another run in --out (they are removed first).
-    #[arg(long)]
-    pub overwrite: bool,
-    /// Checkpoints kept in the output folder (0: keep all).
-    #[arg(long, default_value_t = DEFAULT_KEEP_CHECKPOINTS, value_parser = crate::validate::count, allow_negative_numbers = true)]
-    pub keep_checkpoints: usize,
-    /// Continue a run estimated to take more than 24 hours.
-    #[arg(long)]
-    pub allow_long: bool,
+    /// Checkpoints, display, folder and length options.
+    #[command(flatten)]
+    pub run: RunOptions,
 }
 
 /// Text for the user: on stdout, or on stderr where stdout carries the JSON report.
@@ -130,11 +127,7 @@ pub fn run(a: &RunArgs, json: bool) -> Result<Report> {
     }
     let plan = Plan {
         out: a.out.clone(),
-        checkpoint_every: a.checkpoint_every,
-        quiet: a.quiet,
-        overwrite: a.overwrite,
-        keep_checkpoints: a.keep_checkpoints,
-        allow_long: a.allow_long,
+        options: a.run.clone(),
         resumed_from: None,
     };
     finish(run, &plan, json)
@@ -154,11 +147,7 @@ pub fn resume(a: &ResumeArgs, json: bool) -> Result<Report> {
     });
     let plan = Plan {
         out,
-        checkpoint_every: a.checkpoint_every,
-        quiet: a.quiet,
-        overwrite: a.overwrite,
-        keep_checkpoints: a.keep_checkpoints,
-        allow_long: a.allow_long,
+        options: a.run.clone(),
         resumed_from: Some(a.checkpoint.clone()),
     };
     finish(run, &plan, json)
@@ -167,11 +156,7 @@ pub fn resume(a: &ResumeArgs, json: bool) -> Result<Report> {
 /// What a run or a resume was asked to do with its outputs.
 struct Plan {
     out: Option<PathBuf>,
-    checkpoint_every: Option<u64>,
-    quiet: bool,
-    overwrite: bool,
-    keep_checkpoints: usize,
-    allow_long: bool,
+    options: RunOptions,
     resumed_from: Option<PathBuf>,
 }
 
@@ -218,18 +203,23 @@ pub fn human_duration(seconds: f64) -> String {
 }
 
 fn finish(mut run: Run, plan: &Plan, json: bool) -> Result<Report> {
-    if plan.checkpoint_every.is_some() && plan.out.is_none() {
+    if plan.options.checkpoint_every.is_some() && plan.out.is_none() {
         bail!("--checkpoint-every needs --out DIR (the checkpoints are written there)");
     }
     let (line, seconds) = estimate(&run);
-    if seconds > LONG_RUN_SECONDS && !plan.allow_long {
+    if seconds > LONG_RUN_SECONDS && !plan.options.allow_long {
         bail!(
             "{}this is more than 24 h: pass --allow-long to start it, or shorten run.duration / lower lattice.cells_across",
             line
         );
     }
     match &plan.out {
-        Some(out) => folder::prepare(out, &run, plan.overwrite, plan.resumed_from.as_deref())?,
+        Some(out) => folder::prepare(
+            out,
+            &run,
+            plan.options.overwrite,
+            plan.resumed_from.as_deref(),
+        )?,
         None => crate::io::err(
             "no --out: nothing is written (give --out DIR for trajectories.csv, collisions.csv, fields, trajectories.png and summary.json)\n",
         ),
@@ -237,15 +227,15 @@ fn finish(mut run: Run, plan: &Plan, json: bool) -> Result<Report> {
     if plan.resumed_from.is_some() {
         crate::io::err(&format!("resuming at step {}\n", run.outcome().steps));
     }
-    let progress = !plan.quiet;
+    let progress = !plan.options.quiet;
     say(&summary::describe(&run), json || !progress);
     crate::io::err(&line);
     let options = Options {
         out: plan.out.clone(),
-        checkpoint_every: plan.checkpoint_every,
+        checkpoint_every: plan.options.checkpoint_every,
         progress_bar: true,
         progress,
-        keep_checkpoints: plan.keep_checkpoints,
+        keep_checkpoints: plan.options.keep_checkpoints,
         handle_signals: true,
     };
     let stepped = run.run_to_end(&options);
@@ -261,7 +251,7 @@ fn finish(mut run: Run, plan: &Plan, json: bool) -> Result<Report> {
         crate::io::err(&format!(
             "interrupted by {signal} at step {}: outputs so far written{}\n",
             run.outcome().steps,
-            if plan.checkpoint_every.is_some() {
+            if plan.options.checkpoint_every.is_some() {
                 ", with a last checkpoint (continue with `conduit resume`)"
             } else {
                 ""

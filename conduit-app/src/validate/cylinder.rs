@@ -329,8 +329,5 @@ pub fn execute(a: &Args) -> Result<Report> {
         },
         u_peak: a.u_peak,
     };
-    let mut report = dispatch_2d(a.op.precision, sp, job)?;
-    report.stamp(&a.op.provenance(LatticeArg::D2q9));
-    report.judge();
-    Ok(report)
+    a.op.finish(dispatch_2d(a.op.precision, sp, job)?, LatticeArg::D2q9)
 }

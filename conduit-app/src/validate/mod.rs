@@ -349,6 +349,18 @@ impl OperatorArgs {
         })
     }
 
+    /// Records these options on `report` (run on `lattice`) and judges it against its
+    /// tolerances: the last step of every operator-level case.
+    pub fn finish(
+        &self,
+        mut report: crate::report::Report,
+        lattice: LatticeArg,
+    ) -> Result<crate::report::Report> {
+        report.stamp(&self.provenance(lattice));
+        report.judge();
+        Ok(report)
+    }
+
     /// What a report records of these options on `lattice`.
     pub fn provenance(&self, lattice: LatticeArg) -> Provenance {
         Provenance::new(lattice, self.operator, self.precision, self.kernel)
@@ -399,7 +411,7 @@ pub fn count(s: &str) -> std::result::Result<usize, String> {
 /// Parses a step-count option: a whole number >= 1.
 pub fn steps(s: &str) -> std::result::Result<u64, String> {
     match count(s)? {
-        0 => Err("0 is out of range: at least 1 step".into()),
+        0 => Err("0 is out of range: at least one step".into()),
         v => Ok(v as u64),
     }
 }

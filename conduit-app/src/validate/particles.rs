@@ -16,11 +16,7 @@ pub const DKT_REFERENCE: &str = "drafting, kissing and tumbling of two disks (Fo
 
 /// The particle cases run D2Q9 BGK in f64 on the SIMD path.
 fn label_and_judge(report: &mut Report) {
-    report.operator = "bgk".into();
-    report.precision = "f64".into();
-    report.kernel = "simd".into();
-    report.simd_level = lbm_core::lane::simd_level_name().into();
-    report.threads = rayon::current_num_threads();
+    report.stamp(&crate::report::Provenance::conduit("bgk"));
     report.judge();
 }
 

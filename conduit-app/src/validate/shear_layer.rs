@@ -202,8 +202,5 @@ pub fn execute(a: &Args) -> Result<Report> {
         job.tau(),
         "--re with --n and --u0 (lower --re or refine the grid)",
     )?;
-    let mut report = dispatch_2d(a.op.precision, sp, job)?;
-    report.stamp(&a.op.provenance(LatticeArg::D2q9));
-    report.judge();
-    Ok(report)
+    a.op.finish(dispatch_2d(a.op.precision, sp, job)?, LatticeArg::D2q9)
 }

@@ -318,14 +318,54 @@ fn interrupted(args: &[&str], signal: &str, after: f64) -> Output {
 }
 
 #[test]
-fn sigint_keeps_the_samples_and_a_checkpointed_run_resumes_bit_for_bit() {
-    let dir = tmp("signal");
-    // The default scene (more than 10 s of stepping on 2 cores, 3600 steps), without fields.
-    let mut v: toml::Value = toml::from_str(conduit_app::scene::DEFAULT_SCENE).unwrap();
-    v["run"]["field_interval"] = toml::Value::Float(0.0);
+fn sigint_two_seconds_into_the_default_run_keeps_the_samples_so_far() {
+    let dir = tmp("sigint");
+    let o = dir.join("o");
+    let out = interrupted(
+        &["run", "--out", o.to_str().unwrap(), "--quiet"],
+        "-INT",
+        2.0,
+    );
+    assert_eq!(out.status.code(), Some(130), "{}", text(&out));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(o.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["interrupted"], "SIGINT");
+    let steps = summary["steps"].as_u64().unwrap();
+    assert!(steps > 0 && steps < 3600, "stopped early: {steps}");
+    // The samples so far: one per disk and model at step 0 and every 30 steps after.
+    let rows = std::fs::read_to_string(o.join("trajectories.csv"))
+        .unwrap()
+        .lines()
+        .count()
+        - 1;
+    assert_eq!(rows as u64, 12 * (1 + steps / 30), "{steps} steps");
+}
+
+#[test]
+fn sigterm_exits_143_with_the_outputs_written() {
+    let dir = tmp("sigterm");
+    let o = dir.join("o");
+    let out = interrupted(
+        &["--json", "run", "--out", o.to_str().unwrap(), "--quiet"],
+        "-TERM",
+        1.5,
+    );
+    assert_eq!(out.status.code(), Some(143), "{}", text(&out));
+    assert_eq!(json_last(&out)["details"]["interrupted"], "SIGTERM");
+    assert!(o.join("collisions.csv").exists() && o.join("summary.json").exists());
+}
+
+#[test]
+fn a_killed_checkpointed_run_resumes_bit_for_bit() {
+    let dir = tmp("killed");
+    // The small viscous scene run twelve times longer: several seconds of stepping.
+    let scene = small_scene(&dir, "");
+    let mut v: toml::Value = toml::from_str(&std::fs::read_to_string(&scene).unwrap()).unwrap();
+    v["run"]["duration"] = toml::Value::Float(3.6);
     let scene = write_scene(&dir, &toml::to_string(&v).unwrap());
     let cut = dir.join("cut");
     let c = cut.to_str().unwrap();
+    // SIGKILL: no clean stop, the checkpoints written so far are all there is.
     let out = interrupted(
         &[
             "run",
@@ -333,62 +373,47 @@ fn sigint_keeps_the_samples_and_a_checkpointed_run_resumes_bit_for_bit() {
             "--out",
             c,
             "--checkpoint-every",
-            "500",
+            "100",
             "--quiet",
         ],
-        "-INT",
-        2.0,
+        "-KILL",
+        1.5,
     );
-    assert_eq!(out.status.code(), Some(130), "{}", text(&out));
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(cut.join("summary.json")).unwrap()).unwrap();
-    assert_eq!(summary["interrupted"], "SIGINT");
-    let rows = std::fs::read_to_string(cut.join("trajectories.csv"))
+    assert_eq!(out.status.code(), None, "killed: {}", text(&out));
+    let mut checkpoints: Vec<PathBuf> = std::fs::read_dir(&cut)
         .unwrap()
-        .lines()
-        .count();
-    assert!(rows > 13, "samples so far kept: {rows} lines");
-    let steps = summary["steps"].as_u64().unwrap();
-    assert!(steps < 3600, "stopped early: {steps}");
-    // The last checkpoint is at the interrupted step; resuming it finishes the run exactly as an
-    // uninterrupted one.
-    let last = cut.join(format!("checkpoint_{steps:010}.ckpt"));
-    assert!(last.exists(), "a last checkpoint at step {steps}");
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "ckpt"))
+        .collect();
+    checkpoints.sort();
+    let last = checkpoints
+        .last()
+        .expect("a checkpoint before the kill")
+        .clone();
     let resumed = conduit(&["resume", last.to_str().unwrap(), "--quiet"]);
     assert!(resumed.status.success(), "{}", text(&resumed));
     let whole = dir.join("whole");
     let full = conduit(&["run", &scene, "--out", whole.to_str().unwrap(), "--quiet"]);
     assert!(full.status.success(), "{}", text(&full));
-    for f in ["trajectories.csv", "collisions.csv"] {
-        let a = std::fs::read(whole.join(f)).unwrap();
-        let b = std::fs::read(cut.join(f)).unwrap();
+    let fields: Vec<String> = std::fs::read_dir(whole.join("fields"))
+        .unwrap()
+        .flatten()
+        .map(|e| format!("fields/{}", e.file_name().to_string_lossy()))
+        .collect();
+    assert!(!fields.is_empty());
+    for f in ["trajectories.csv", "collisions.csv"]
+        .iter()
+        .map(|s| s.to_string())
+        .chain(fields)
+    {
+        let a = std::fs::read(whole.join(&f)).unwrap();
+        let b = std::fs::read(cut.join(&f)).unwrap_or_default();
         assert!(
             a == b,
-            "{f} differs between the interrupted-and-resumed run and the whole run"
+            "{f} differs between the killed-and-resumed run and the whole run"
         );
     }
-}
-
-#[test]
-fn sigterm_exits_143_with_the_outputs_written() {
-    let dir = tmp("sigterm");
-    let scene = write_scene(&dir, conduit_app::scene::DEFAULT_SCENE);
-    let o = dir.join("o");
-    let out = interrupted(
-        &[
-            "--json",
-            "run",
-            &scene,
-            "--out",
-            o.to_str().unwrap(),
-            "--quiet",
-        ],
-        "-TERM",
-        1.5,
-    );
-    assert_eq!(out.status.code(), Some(143), "{}", text(&out));
-    assert_eq!(json_last(&out)["details"]["interrupted"], "SIGTERM");
-    assert!(o.join("collisions.csv").exists() && o.join("summary.json").exists());
 }
 
 #[test]
