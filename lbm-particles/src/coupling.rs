@@ -9,10 +9,19 @@
 //!    Ding 1998). Ladd form: sum_i f_i c_i and rho_avg u_s; Galilean-invariant form (Wen et al.
 //!    2014): the momenta relative to the surface, sum_i f_i (c_i - u_s) and 0, so that a disk
 //!    carried by a uniform flow feels nothing while it crosses cells.
-//! 2. Every link from a fluid node x_f to a solid node x_f + c_q gets moving bounce-back (Ladd
-//!    1994): the solid node's slot opp(q), which only x_f pulls, receives
-//!    f*_q(x_f) - 2 w_q rho0 (c_q . u_w) / cs^2 with u_w = v + omega x (x_b - X) at the link
-//!    midpoint x_b, rho0 = 1.
+//! 2. Every link from a fluid node x_f to a solid node x_f + c_q gets moving bounce-back: the
+//!    solid node's slot opp(q), which only x_f pulls, receives the population that leaves the
+//!    surface towards x_f. With [`SurfaceRule::Halfway`] (Ladd 1994) the surface sits at the link
+//!    midpoint: f*_q(x_f) - 2 w_q rho (c_q . u_w) / cs^2. With [`SurfaceRule::Interpolated`]
+//!    (Bouzidi, Firdaouss & Lallemand 2001, Phys. Fluids 13:3452, linear, with the moving-wall
+//!    term of Lallemand & Luo 2003, J. Comput. Phys. 184:406) the surface sits where the link
+//!    crosses the circle, at the fraction q of the link:
+//!    q < 1/2: 2q f*_q(x_f) + (1 - 2q) f*_q(x_f - c_q) - 2 w_q rho (c_q . u_w) / cs^2;
+//!    q >= 1/2: [f*_q(x_f) + (2q - 1) f*_opp(x_f) - 2 w_q rho (c_q . u_w) / cs^2] / (2q);
+//!    a link whose second fluid node x_f - c_q is missing (a wall or another disk) falls back to
+//!    the halfway rule. In both, u_w = v + omega x (x_b - X) at the surface point x_b and rho is the
+//!    local density at x_f (not the reference density: next to moving disks it varies by a few
+//!    per cent).
 //! 3. The momentum exchanged on the links, Galilean-invariant (Wen et al. 2014, J. Comput. Phys.
 //!    266:161) dF = f*_q (c_q - u_w) + f_opp (c_q + u_w) by default or Ladd's (f*_q + f_opp) c_q,
 //!    adds up to the hydrodynamic force and torque (about each disk's centre) of the step.
@@ -38,6 +47,18 @@ pub enum Exchange {
     Ladd,
 }
 
+/// Where the moving bounce-back puts the disk's surface on each fluid-solid link.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum SurfaceRule {
+    /// At the link midpoint (Ladd 1994): the staircase disk, first order in the surface position.
+    Halfway,
+    /// Where the link crosses the circle (Bouzidi et al. 2001, linear interpolation): second
+    /// order; the default.
+    #[default]
+    Interpolated,
+}
+
 const NONE: u32 = u32::MAX;
 
 /// A cell index and the disk that covers (or covered) it.
@@ -54,6 +75,8 @@ pub struct DiskCoupling {
     was_covered: Vec<bool>,
     covered: Vec<Vec<usize>>,
     exchange: Exchange,
+    #[cfg_attr(feature = "serde", serde(default))]
+    surface: SurfaceRule,
     forces: Vec<[f64; 2]>,
     torques: Vec<f64>,
     mean_forces: Vec<[f64; 2]>,
@@ -73,6 +96,7 @@ impl DiskCoupling {
             was_covered: vec![false; nx * ny],
             covered: vec![Vec::new(); n],
             exchange: Exchange::default(),
+            surface: SurfaceRule::default(),
             forces: vec![[0.0; 2]; n],
             torques: vec![0.0; n],
             mean_forces: vec![[0.0; 2]; n],
@@ -84,6 +108,12 @@ impl DiskCoupling {
     /// Selects the momentum-exchange formula.
     pub fn with_exchange(mut self, exchange: Exchange) -> Self {
         self.exchange = exchange;
+        self
+    }
+
+    /// Selects where the bounce-back puts the surface on each link.
+    pub fn with_surface(mut self, surface: SurfaceRule) -> Self {
+        self.surface = surface;
         self
     }
 
@@ -291,6 +321,10 @@ impl DiskCoupling {
 
     fn bounce_back<T: Real>(&mut self, f: &mut Populations<D2Q9, T>) {
         let grid = *f.grid();
+        let (nx, ny) = (self.nx as i64, self.ny as i64);
+        let fluid_at = |owner: &[u32], x: i64, y: i64| {
+            x >= 0 && y >= 0 && x < nx && y < ny && owner[(y * nx + x) as usize] == NONE
+        };
         for k in 0..self.disks.len() {
             let disk = self.disks[k];
             let (mut force, mut torque) = ([0.0f64; 2], 0.0f64);
@@ -299,30 +333,44 @@ impl DiskCoupling {
                 for q in 1..9 {
                     let c = D2Q9::C[q];
                     let (fx, fy) = (sx - c[0] as i64, sy - c[1] as i64);
-                    if fx < 0 || fy < 0 || fx >= self.nx as i64 || fy >= self.ny as i64 {
+                    if !fluid_at(&self.owner, fx, fy) {
                         continue;
                     }
-                    let (fx, fy) = (fx as usize, fy as usize);
-                    if self.owner[fy * self.nx + fx] != NONE {
-                        continue;
-                    }
-                    let mid = [
-                        fx as f64 + 0.5 + 0.5 * c[0] as f64,
-                        fy as f64 + 0.5 + 0.5 * c[1] as f64,
-                    ];
-                    let u_w = disk.velocity_at(mid);
+                    let opp = D2Q9::OPPOSITE[q];
+                    let (fxu, fyu) = (fx as usize, fy as usize);
                     let cq = [c[0] as f64, c[1] as f64];
-                    let cu = cq[0] * u_w[0] + cq[1] * u_w[1];
-                    let from = f.index(q, fx + 1, grid.line(fy, 0));
-                    let ghost = f.index(
-                        D2Q9::OPPOSITE[q],
-                        sx as usize + 1,
-                        grid.line(sy as usize, 0),
-                    );
-                    let data = f.data_mut();
-                    let outgoing = data[from].f64();
-                    let bounced = outgoing - 2.0 * D2Q9::W[q] * cu / D2Q9::CS2;
-                    data[ghost] = T::c(bounced);
+                    let node = Self::centre(fxu, fyu);
+                    let at = |q: usize, x: usize, y: usize| f.index(q, x + 1, grid.line(y, 0));
+                    let data = f.data();
+                    let outgoing = data[at(q, fxu, fyu)].f64();
+                    let rho: f64 = (0..9).map(|i| data[at(i, fxu, fyu)].f64()).sum();
+                    // The second fluid node behind x_f, for the interpolation at q < 1/2.
+                    let (bx, by) = (fx - c[0] as i64, fy - c[1] as i64);
+                    let fraction = match self.surface {
+                        SurfaceRule::Halfway => 0.5,
+                        SurfaceRule::Interpolated => link_fraction(&disk, node, cq),
+                    };
+                    let (q_link, behind) = if fraction < 0.5 && !fluid_at(&self.owner, bx, by) {
+                        (0.5, None)
+                    } else if fraction < 0.5 {
+                        (fraction, Some(data[at(q, bx as usize, by as usize)].f64()))
+                    } else {
+                        (fraction, None)
+                    };
+                    let point = [node[0] + q_link * cq[0], node[1] + q_link * cq[1]];
+                    let u_w = disk.velocity_at(point);
+                    let wall =
+                        2.0 * D2Q9::W[q] * rho * (cq[0] * u_w[0] + cq[1] * u_w[1]) / D2Q9::CS2;
+                    let bounced = if q_link == 0.5 {
+                        outgoing - wall
+                    } else if let Some(behind) = behind {
+                        2.0 * q_link * outgoing + (1.0 - 2.0 * q_link) * behind - wall
+                    } else {
+                        let reflected = data[at(opp, fxu, fyu)].f64();
+                        (outgoing + (2.0 * q_link - 1.0) * reflected - wall) / (2.0 * q_link)
+                    };
+                    let ghost = f.index(opp, sx as usize + 1, grid.line(sy as usize, 0));
+                    f.data_mut()[ghost] = T::c(bounced);
                     let df = match self.exchange {
                         Exchange::Ladd => {
                             [(outgoing + bounced) * cq[0], (outgoing + bounced) * cq[1]]
@@ -333,7 +381,7 @@ impl DiskCoupling {
                     };
                     force[0] += df[0];
                     force[1] += df[1];
-                    torque += cross([mid[0] - disk.center[0], mid[1] - disk.center[1]], df);
+                    torque += cross([point[0] - disk.center[0], point[1] - disk.center[1]], df);
                 }
             }
             self.forces[k][0] += force[0];
@@ -341,6 +389,18 @@ impl DiskCoupling {
             self.torques[k] += torque;
         }
     }
+}
+
+/// The fraction q in [0, 1] of the link from `node` along `c` at which it enters `disk`: the
+/// smaller root of |node + q c - X|^2 = r^2, clamped (a node on the circle gives 0, a link that
+/// only grazes it 1).
+fn link_fraction(disk: &Disk, node: [f64; 2], c: [f64; 2]) -> f64 {
+    let p = [node[0] - disk.center[0], node[1] - disk.center[1]];
+    let a = c[0] * c[0] + c[1] * c[1];
+    let b = p[0] * c[0] + p[1] * c[1];
+    let rest = p[0] * p[0] + p[1] * p[1] - disk.radius * disk.radius;
+    let discriminant = (b * b - a * rest).max(0.0);
+    ((-b - discriminant.sqrt()) / a).clamp(0.0, 1.0)
 }
 
 /// A halo rule followed by the disk coupling: the domain sides first, then the disks.

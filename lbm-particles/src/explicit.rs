@@ -2,11 +2,12 @@
 //! by Dolansky's conduit paper, Eq. 1): the particle does not block the fluid; its force comes from
 //! the fluid velocity sampled at its position,
 //!
-//! F = rho A C_D/2 |v_r| v_r + m_f C_m du/dt + rho A C_L/2 (|v_rT|^2 - |v_rB|^2) e_y
+//! F = rho A C_D/2 |v_r| v_r + m_f C_m du/dt + rho A C_L/2 (v_rT^2 - v_rB^2) e_y
 //!
 //! with v_r = u(X) - v the relative velocity, A = 2 r the projected area per unit depth, m_f =
-//! rho pi r^2 the displaced fluid mass, v_rT and v_rB the relative velocities at the top and bottom
-//! of the disk (X +- r e_y) and e_y pointing away from the bed. Gravity with buoyancy is added by
+//! rho pi r^2 the displaced fluid mass, v_rT and v_rB the streamwise relative velocities at the top
+//! and bottom of the disk (X +- r e_y; [`LiftVelocity`] selects the paper's printed magnitude
+//! instead) and e_y pointing away from the bed. Gravity with buoyancy is added by
 //! [`crate::Particles`]. The added-mass reaction -m_f C_m dv/dt moves to the left-hand side as
 //! [`crate::Particles::added_mass`] = C_m, so that (m + C_m m_f) dv/dt = F is solved without an
 //! explicit-in-time added-mass instability; du/dt is the change of the sampled fluid velocity along
@@ -132,6 +133,19 @@ impl FlowField for VelocityGrid<'_> {
     }
 }
 
+/// Which relative velocity the lift squares at the disk's top and bottom.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum LiftVelocity {
+    /// The streamwise component u - v_x, as Wiberg & Smith (1985) define their lift from the
+    /// velocities above and below the grain (their u_T, u_B): the default.
+    #[default]
+    Streamwise,
+    /// The whole relative velocity |u - v|, as Dolansky's Eq. 1 prints v_rT^2 - v_rB^2; it differs
+    /// from the streamwise form by the squares of the vertical parts.
+    Magnitude,
+}
+
 /// Lift coefficient default C_L = 0.2: Wiberg & Smith (1985) from Chepil's data (the value is
 /// recorded as unconfirmed in `refdata/saltation_model_reference.csv`).
 pub const DEFAULT_LIFT_COEFFICIENT: f64 = 0.2;
@@ -153,6 +167,9 @@ pub struct ExplicitForces<L: Switch = On, M: Switch = On, R: Switch = On> {
     pub lift_coefficient: f64,
     /// Added-mass coefficient C_m.
     pub added_mass_coefficient: f64,
+    /// The relative velocity the lift squares.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub lift_velocity: LiftVelocity,
     /// Fluid density rho.
     pub fluid_density: f64,
     /// Kinematic viscosity nu.
@@ -189,6 +206,7 @@ impl<L: Switch, M: Switch, R: Switch> ExplicitForces<L, M, R> {
             drag: DragLaw::Cylinder,
             lift_coefficient: DEFAULT_LIFT_COEFFICIENT,
             added_mass_coefficient: DEFAULT_ADDED_MASS_COEFFICIENT,
+            lift_velocity: LiftVelocity::default(),
             fluid_density,
             viscosity,
             previous_fluid_velocity: Vec::new(),
@@ -229,8 +247,11 @@ impl<L: Switch, M: Switch, R: Switch> ExplicitForces<L, M, R> {
                     let r = d.radius;
                     let top = field.velocity_at([d.center[0], d.center[1] + r]);
                     let bottom = field.velocity_at([d.center[0], d.center[1] - r]);
-                    let square = |w: [f64; 2]| {
-                        (w[0] - d.velocity[0]).powi(2) + (w[1] - d.velocity[1]).powi(2)
+                    let square = |w: [f64; 2]| match self.lift_velocity {
+                        LiftVelocity::Streamwise => (w[0] - d.velocity[0]).powi(2),
+                        LiftVelocity::Magnitude => {
+                            (w[0] - d.velocity[0]).powi(2) + (w[1] - d.velocity[1]).powi(2)
+                        }
                     };
                     // rho A C_L / 2 with A = 2 r per unit depth.
                     t.lift[1] = rho * r * self.lift_coefficient * (square(top) - square(bottom));

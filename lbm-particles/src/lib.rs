@@ -28,6 +28,7 @@ pub mod coupling;
 pub mod disk;
 pub mod effects;
 pub mod explicit;
+pub mod lubrication;
 pub mod system;
 
 pub use broad_phase::near_pairs;
@@ -35,8 +36,9 @@ pub use contact::{
     ContactLaw, Impulse, Regime, Repulsion, Wall, collide_pair, collide_wall, separate_pair,
     separate_wall,
 };
-pub use coupling::{DiskCoupling, Exchange, WithDisks};
+pub use coupling::{DiskCoupling, Exchange, SurfaceRule, WithDisks};
 pub use disk::Disk;
 pub use effects::{Off, On, Switch};
-pub use explicit::{DragLaw, ExplicitForces, FlowField, ForceTerms, VelocityGrid};
+pub use explicit::{DragLaw, ExplicitForces, FlowField, ForceTerms, LiftVelocity, VelocityGrid};
+pub use lubrication::Lubrication;
 pub use system::{ContactEvent, Particles};

@@ -23,6 +23,7 @@ use crate::contact::{
 };
 use crate::disk::Disk;
 use crate::effects::{On, Switch};
+use crate::lubrication::Lubrication;
 
 /// Most position-correction sweeps per sub-step.
 pub const MAX_SEPARATION_SWEEPS: usize = 200;
@@ -64,6 +65,10 @@ pub struct Particles<R: Switch = On, K: Switch = On, G: Switch = On> {
     pub law: ContactLaw,
     /// Short-range repulsion between disks and from walls, if any.
     pub repulsion: Option<Repulsion>,
+    /// Lubrication correction for gaps below the fluid solver's resolution, if any (a resolved
+    /// coupling; applied with contacts on).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub lubrication: Option<Lubrication>,
     /// Gravitational acceleration.
     pub gravity: [f64; 2],
     /// Density of the surrounding fluid (for buoyancy).
@@ -97,6 +102,7 @@ impl<R: Switch, K: Switch, G: Switch> Particles<R, K, G> {
             walls,
             law: ContactLaw::default(),
             repulsion: None,
+            lubrication: None,
             gravity: [0.0; 2],
             fluid_density: 0.0,
             substeps: 1,
@@ -150,6 +156,9 @@ impl<R: Switch, K: Switch, G: Switch> Particles<R, K, G> {
             }
             if K::ON {
                 self.add_repulsion(&mut total);
+                if let Some(lub) = self.lubrication {
+                    lub.add_forces(&self.disks, &self.walls, &mut total);
+                }
             }
             self.previous_acceleration
                 .resize(self.disks.len(), [0.0; 3]);

@@ -6,13 +6,15 @@ use std::collections::BTreeSet;
 use anyhow::Result;
 use lbm_boundaries::Profile;
 use lbm_core::D2Q9;
-use lbm_particles::{ContactLaw, Disk, DiskCoupling, Exchange, Wall};
+use lbm_particles::{
+    ContactLaw, Disk, DiskCoupling, Exchange, LiftVelocity, Lubrication, SurfaceRule, Wall,
+};
 
 use super::fluid::{Channel, DiskLink, FluidSide, NoDisks, shape_of};
 use super::particles::{self, ParticleSetup};
 use super::{Model, Outcome, Phases, Run};
 use crate::dispatch::{OperatorJob, OperatorStats, with_operator};
-use crate::scene::{Derived, ForceModel, Scene, SceneExchange};
+use crate::scene::{Derived, ForceModel, Scene, SceneExchange, SceneLiftVelocity, SceneSurface};
 
 fn profile(scene: &Scene, derived: &Derived) -> Profile {
     let peak = scene.lattice.lattice_velocity;
@@ -62,6 +64,10 @@ fn channel<D: DiskLink>(scene: &Scene, derived: &Derived, disks: D) -> Result<Bo
     )
 }
 
+/// Smallest gap (cells) the lubrication formula uses: at 1% of a cell the squeeze force is
+/// already 1000 times its value at the cut-off, and an explicit particle step stays stable.
+pub const LUBRICATION_FLOOR_CELLS: f64 = 0.01;
+
 /// Wall names, in the order of [`walls`].
 pub const WALL_NAMES: [&str; 4] = ["inlet-screen", "outlet-screen", "bed", "roof"];
 
@@ -104,6 +110,18 @@ impl Run {
             lift_coefficient: scene.particles.lift_coefficient,
             added_mass_coefficient: scene.particles.added_mass_coefficient,
             viscosity: derived.lattice_viscosity,
+            lift_velocity: match scene.particles.lift_velocity {
+                SceneLiftVelocity::Streamwise => LiftVelocity::Streamwise,
+                SceneLiftVelocity::Magnitude => LiftVelocity::Magnitude,
+            },
+            contact_gap: scene.particles.contact_gap_cells,
+            // Lattice units: rho = 1, so mu = nu. The floor keeps the force finite at contact.
+            lubrication: scene.particles.lubrication.then_some(Lubrication {
+                viscosity: derived.lattice_viscosity,
+                cutoff: scene.particles.lubrication_cutoff_cells,
+                floor: LUBRICATION_FLOOR_CELLS,
+            }),
+            repulsion: scene.particles.repulsion,
         };
         let mut models = Vec::new();
         let mut names = Vec::new();
@@ -124,8 +142,13 @@ impl Run {
                             SceneExchange::GalileanInvariant => Exchange::GalileanInvariant,
                             SceneExchange::Ladd => Exchange::Ladd,
                         };
+                        let surface = match scene.particles.surface {
+                            SceneSurface::Interpolated => SurfaceRule::Interpolated,
+                            SceneSurface::Halfway => SurfaceRule::Halfway,
+                        };
                         let coupling = DiskCoupling::new(derived.nx, derived.ny, disks.clone())
-                            .with_exchange(exchange);
+                            .with_exchange(exchange)
+                            .with_surface(surface);
                         (
                             channel(&scene, &derived, coupling)?,
                             particles::resolved(&setup, scene.effects),
@@ -161,6 +184,7 @@ impl Run {
             fields: Vec::new(),
             interrupted: None,
             run_id: new_run_id(),
+            validity: vec![Default::default(); models.len()],
         };
         let mut run = Self {
             scene,

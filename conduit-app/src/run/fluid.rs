@@ -102,6 +102,63 @@ pub struct FluidTimes {
     pub coupling: f64,
 }
 
+/// Where the fluid strays furthest from the incompressible range: the largest density deviation
+/// and the largest speed over the fluid cells (lattice units), and the cells they occur in.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FluidScan {
+    /// Largest |rho - 1|.
+    pub max_density_deviation: f64,
+    /// Cell of the largest density deviation.
+    pub density_cell: [usize; 2],
+    /// Largest |u|.
+    pub max_speed: f64,
+    /// Cell of the largest speed.
+    pub speed_cell: [usize; 2],
+    /// Largest |rho - 1| over the cells of unresolved gaps (left out of the other figures).
+    pub max_gap_density_deviation: f64,
+}
+
+/// The fluid cells of gaps the grid does not resolve: cells whose centre lies within `cutoff`
+/// of a disk's surface and within `cutoff` of another disk or a wall. Row major, `nx` x `ny`.
+/// There the lubrication correction supplies the squeeze force, and the few trapped cells'
+/// density is no incompressible solution whatever the operator.
+pub fn unresolved_gaps(
+    nx: usize,
+    ny: usize,
+    disks: &[Disk],
+    walls: &[lbm_particles::Wall],
+    cutoff: f64,
+) -> Vec<bool> {
+    let mut mask = vec![false; nx * ny];
+    if disks.is_empty() {
+        return mask;
+    }
+    for (k, d) in disks.iter().enumerate() {
+        let reach = d.radius + cutoff;
+        let lo = |c: f64| (c - reach - 1.0).floor().max(0.0) as usize;
+        let (x0, y0) = (lo(d.center[0]), lo(d.center[1]));
+        let x1 = ((d.center[0] + reach + 1.0).ceil().max(0.0) as usize).min(nx);
+        let y1 = ((d.center[1] + reach + 1.0).ceil().max(0.0) as usize).min(ny);
+        for y in y0..y1 {
+            for x in x0..x1 {
+                let p = [x as f64 + 0.5, y as f64 + 0.5];
+                let own = (p[0] - d.center[0]).hypot(p[1] - d.center[1]) - d.radius;
+                if !(0.0..cutoff).contains(&own) {
+                    continue;
+                }
+                let near_wall = walls.iter().any(|w| w.distance(p) < cutoff);
+                let near_disk = disks.iter().enumerate().any(|(j, e)| {
+                    j != k && (p[0] - e.center[0]).hypot(p[1] - e.center[1]) - e.radius < cutoff
+                });
+                if near_wall || near_disk {
+                    mask[y * nx + x] = true;
+                }
+            }
+        }
+    }
+    mask
+}
+
 /// One fluid, whatever its operator and coupling.
 pub trait FluidSide: Send {
     /// One step.
@@ -120,6 +177,36 @@ pub trait FluidSide: Send {
     fn is_solid(&self, x: usize, y: usize) -> bool;
     /// Health over the fluid cells.
     fn health(&self, mach_limit: f64) -> Result<(), HealthError>;
+    /// Density deviation and speed extremes over the fluid cells; the cells `in_gap` marks (row
+    /// major) are scanned apart.
+    fn scan(&self, in_gap: &[bool]) -> FluidScan {
+        let (nx, ny) = self.size();
+        let mut scan = FluidScan::default();
+        for y in 0..ny {
+            for x in 0..nx {
+                if self.is_solid(x, y) {
+                    continue;
+                }
+                let (rho, u) = self.macroscopic(x, y);
+                let deviation = (rho - 1.0).abs();
+                if in_gap.get(y * nx + x).copied().unwrap_or(false) {
+                    scan.max_gap_density_deviation = scan.max_gap_density_deviation.max(deviation);
+                    continue;
+                }
+                // NaN compares false: a non-finite cell is caught by the health check first.
+                if deviation > scan.max_density_deviation {
+                    scan.max_density_deviation = deviation;
+                    scan.density_cell = [x, y];
+                }
+                let speed = u[0].hypot(u[1]);
+                if speed > scan.max_speed {
+                    scan.max_speed = speed;
+                    scan.speed_cell = [x, y];
+                }
+            }
+        }
+        scan
+    }
     /// Phase times so far.
     fn times(&self) -> FluidTimes;
     /// Entropic statistics since the last call.

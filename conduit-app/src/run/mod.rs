@@ -35,7 +35,7 @@ use particles::{Hydro, ParticleSide};
 pub const HEALTH_MACH_LIMIT: f64 = lbm_core::health::DEFAULT_MACH_LIMIT;
 
 /// One trajectory sample (SI units).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Sample {
     /// Model index into [`Outcome::models`].
     pub model: usize,
@@ -51,6 +51,49 @@ pub struct Sample {
     pub velocity: [f64; 2],
     /// Angular velocity (rad/s).
     pub omega: f64,
+    /// Hydrodynamic force of the last step (N per m of depth).
+    #[serde(default)]
+    pub force: [f64; 2],
+    /// Hydrodynamic torque of the last step about the centre (N m per m of depth).
+    #[serde(default)]
+    pub torque: f64,
+    /// The explicit model's force terms (N per m of depth); none for the resolved model.
+    #[serde(default)]
+    pub terms: Option<SampleTerms>,
+    /// Gravity with buoyancy, (m - m_f) g (N per m of depth).
+    #[serde(default)]
+    pub buoyant_weight: [f64; 2],
+}
+
+/// The explicit model's force terms in one sample (N per m of depth).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct SampleTerms {
+    /// Drag.
+    pub drag: [f64; 2],
+    /// Lift.
+    pub lift: [f64; 2],
+    /// Fluid-acceleration part of the added mass.
+    pub added_mass: [f64; 2],
+}
+
+/// How far one model went from the range it is valid in, over the run (SI units).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ModelValidity {
+    /// Largest |rho / rho0 - 1| over the fluid cells at the health checks.
+    pub max_density_deviation: f64,
+    /// Largest local Mach number |u| / c_s over the fluid cells at the health checks.
+    pub max_mach: f64,
+    /// Largest disk speed at the health checks (m/s).
+    pub max_particle_speed_m_s: f64,
+    /// Largest streamwise disk speed at the health checks (m/s).
+    pub max_particle_streamwise_speed_m_s: f64,
+    /// Largest fluid speed at the health checks (m/s).
+    pub max_fluid_speed_m_s: f64,
+    /// Largest |rho / rho0 - 1| in the cells of gaps under `particles.lubrication_cutoff_cells`
+    /// between a disk and a wall or another disk (resolved model): reported, not held to the
+    /// limit, as the grid does not resolve those gaps.
+    #[serde(default)]
+    pub max_gap_density_deviation: f64,
 }
 
 /// The start of a contact between two disks or a disk and a wall (SI units): a row of
@@ -117,6 +160,9 @@ pub struct Outcome {
     /// Identity of the run, kept across checkpoints: an output folder belongs to one run.
     #[serde(default)]
     pub run_id: String,
+    /// Validity figures per model.
+    #[serde(default)]
+    pub validity: Vec<ModelValidity>,
 }
 
 /// Run options from the command line.
@@ -224,9 +270,17 @@ impl Run {
     fn record_samples(&mut self) {
         let (dx, dt) = (self.derived.dx, self.derived.dt);
         let step = self.outcome.steps;
+        // The lattice mass unit is rho dx^3 (a cell), so a lattice force on a slab one cell deep is
+        // F_lat rho dx^4 / dt^2 N, that is F_lat rho dx^3 / dt^2 N per m of depth.
+        let force_scale = self.scene.fluid.density * dx * dx * dx / (dt * dt);
+        let torque_scale = force_scale * dx;
+        let gravity = self.derived.lattice_gravity;
+        let si = |f: [f64; 2]| f.map(|v| v * force_scale);
         for (m, model) in self.models.iter().enumerate() {
             let Some(p) = &model.particles else { continue };
+            let hydro = p.hydro_forces();
             for (k, d) in p.disks().iter().enumerate() {
+                let h = hydro.get(k).copied().unwrap_or_default();
                 self.outcome.samples.push(Sample {
                     model: m,
                     particle: k,
@@ -235,6 +289,14 @@ impl Run {
                     position: [d.center[0] * dx, d.center[1] * dx],
                     velocity: [d.velocity[0] * dx / dt, d.velocity[1] * dx / dt],
                     omega: d.omega / dt,
+                    force: si(h.force),
+                    torque: h.torque * torque_scale,
+                    terms: h.terms.map(|t| SampleTerms {
+                        drag: si(t.drag),
+                        lift: si(t.lift),
+                        added_mass: si(t.added_mass),
+                    }),
+                    buoyant_weight: si([0.0, -(d.mass() - d.area()) * gravity]),
                 });
             }
         }
@@ -264,6 +326,10 @@ impl Run {
             let Some(p) = model.particles.as_mut() else {
                 continue;
             };
+            // Held at rest until the release: the flow develops around the disks first.
+            if self.outcome.steps < self.derived.release_steps {
+                continue;
+            }
             let start = Instant::now();
             let contacts_before = p.contact_seconds();
             if model.resolved {
@@ -355,10 +421,107 @@ impl Run {
                         self.outcome.models[m],
                         step as f64 * self.derived.dt
                     ));
-                    break;
+                    return;
+                }
+            }
+            if let Some(f) = self.validity_failure() {
+                self.outcome.failure = Some(f);
+            }
+        }
+    }
+
+    /// Updates each model's validity figures and returns the first limit of `[validity]` a
+    /// model is past, with where and when.
+    fn validity_failure(&mut self) -> Option<String> {
+        let (dx, dt) = (self.derived.dx, self.derived.dt);
+        let limits = self.scene.validity.clone();
+        let cs = 1.0 / 3f64.sqrt();
+        let time = self.outcome.steps as f64 * dt;
+        let speed_limit = limits.max_particle_speed_ratio * self.derived.particle_speed_reference;
+        let mut failure = None;
+        self.outcome
+            .validity
+            .resize(self.models.len(), ModelValidity::default());
+        let walls = walls(self.derived.nx, self.derived.ny);
+        // The screens at the open ends hold disks in the conduit but are not fluid walls.
+        let fluid_walls = &walls[2..];
+        let cutoff = self.scene.particles.lubrication_cutoff_cells;
+        for (m, model) in self.models.iter().enumerate() {
+            let gaps = match (&model.particles, model.resolved) {
+                (Some(p), true) => fluid::unresolved_gaps(
+                    self.derived.nx,
+                    self.derived.ny,
+                    p.disks(),
+                    fluid_walls,
+                    cutoff,
+                ),
+                _ => Vec::new(),
+            };
+            let scan = model.fluid.scan(&gaps);
+            let v = &mut self.outcome.validity[m];
+            v.max_gap_density_deviation = v
+                .max_gap_density_deviation
+                .max(scan.max_gap_density_deviation);
+            v.max_density_deviation = v.max_density_deviation.max(scan.max_density_deviation);
+            v.max_mach = v.max_mach.max(scan.max_speed / cs);
+            v.max_fluid_speed_m_s = v.max_fluid_speed_m_s.max(scan.max_speed * dx / dt);
+            let name = &self.outcome.models[m];
+            let operator = self.scene.lattice.operator;
+            let step = self.outcome.steps;
+            let derived = &self.derived;
+            // Where and when, the nearest disk, and what to change: as for a health failure.
+            let place = |cell: [usize; 2]| {
+                let near = model
+                    .particles
+                    .as_ref()
+                    .and_then(|p| near_disk(p.disks(), [cell[0], cell[1], 0], dx));
+                let disk_limit = model.resolved
+                    && near.is_some()
+                    && matches!(operator, OperatorArg::Entropic | OperatorArg::Kbc);
+                format!(
+                    "at step {step}, cell ({}, {}) (x = {:.4} m, y = {:.4} m, time {time:.4} s){}; the run is not a valid solution{}",
+                    cell[0],
+                    cell[1],
+                    (cell[0] as f64 + 0.5) * dx,
+                    (cell[1] as f64 + 0.5) * dx,
+                    near.unwrap_or_default(),
+                    health_advice(operator, disk_limit, derived)
+                )
+            };
+            if failure.is_none() && scan.max_density_deviation > limits.max_density_deviation {
+                failure = Some(format!(
+                    "model {name}: the fluid left the range of the incompressible model: |rho/rho0 - 1| = {:.4} is above validity.max_density_deviation = {} {}",
+                    scan.max_density_deviation,
+                    limits.max_density_deviation,
+                    place(scan.density_cell)
+                ));
+            }
+            if failure.is_none() && scan.max_speed / cs > limits.max_mach {
+                failure = Some(format!(
+                    "model {name}: the local Mach number {:.3} is above validity.max_mach = {} {}",
+                    scan.max_speed / cs,
+                    limits.max_mach,
+                    place(scan.speed_cell)
+                ));
+            }
+            let Some(p) = &model.particles else { continue };
+            for (k, d) in p.disks().iter().enumerate() {
+                let speed = d.velocity[0].hypot(d.velocity[1]);
+                v.max_particle_speed_m_s = v.max_particle_speed_m_s.max(speed * dx / dt);
+                v.max_particle_streamwise_speed_m_s = v
+                    .max_particle_streamwise_speed_m_s
+                    .max(d.velocity[0].abs() * dx / dt);
+                if failure.is_none() && speed > speed_limit {
+                    failure = Some(format!(
+                        "model {name}: disk {k} moves at {:.3} m/s (time {time:.4} s), above validity.max_particle_speed_ratio = {} times the flow's reference speed {:.3} m/s: no flow of this scene moves a disk so fast; the {name} force model left its range",
+                        speed * dx / dt,
+                        limits.max_particle_speed_ratio,
+                        self.derived.particle_speed_reference * dx / dt
+                    ));
                 }
             }
         }
+        failure
     }
 
     /// The first disk of any model whose position, velocity or angular velocity is not finite.

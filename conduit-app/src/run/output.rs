@@ -130,6 +130,38 @@ pub const TRAJECTORIES_HEADER: &str =
 pub const COLLISIONS_HEADER: &str =
     "model,time_s,kind,particle,other,x_m,y_m,normal_impulse_n_s_per_m";
 
+/// Header of `forces.csv`: the hydrodynamic force and torque, the explicit model's terms (empty
+/// for the resolved model), and the buoyant weight, per unit depth.
+pub const FORCES_HEADER: &str = "model,particle,step,time_s,fx_n_per_m,fy_n_per_m,torque_n_m_per_m,drag_x_n_per_m,drag_y_n_per_m,lift_y_n_per_m,added_mass_x_n_per_m,added_mass_y_n_per_m,buoyant_weight_y_n_per_m";
+
+fn write_force(w: &mut impl Write, outcome: &Outcome, s: &super::Sample) -> std::io::Result<()> {
+    write!(
+        w,
+        "{},{},{},{:e},{:e},{:e},{:e},",
+        outcome.models[s.model], s.particle, s.step, s.time, s.force[0], s.force[1], s.torque
+    )?;
+    match s.terms {
+        Some(t) => write!(
+            w,
+            "{:e},{:e},{:e},{:e},{:e},",
+            t.drag[0], t.drag[1], t.lift[1], t.added_mass[0], t.added_mass[1]
+        )?,
+        None => write!(w, ",,,,,")?,
+    }
+    writeln!(w, "{:e}", s.buoyant_weight[1])
+}
+
+/// `forces.csv`: see [`FORCES_HEADER`].
+pub fn write_forces(path: &Path, outcome: &Outcome) -> Result<()> {
+    let mut w = create(path)?;
+    writeln!(w, "{FORCES_HEADER}")?;
+    for s in &outcome.samples {
+        write_force(&mut w, outcome, s)?;
+    }
+    w.flush()?;
+    Ok(())
+}
+
 fn write_sample(w: &mut impl Write, outcome: &Outcome, s: &super::Sample) -> std::io::Result<()> {
     writeln!(
         w,
@@ -183,11 +215,13 @@ pub fn write_collisions(path: &Path, outcome: &Outcome) -> Result<()> {
     Ok(())
 }
 
-/// `trajectories.csv` and `collisions.csv` written as the run goes: every sample and contact is
+/// `trajectories.csv`, `collisions.csv` and `forces.csv` written as the run goes: every sample and contact is
 /// appended once and the files are flushed at each health check, so a run that is stopped keeps
 /// what it computed.
 pub struct CsvSink {
     trajectories: BufWriter<std::fs::File>,
+    forces: BufWriter<std::fs::File>,
+    forces_path: std::path::PathBuf,
     collisions: BufWriter<std::fs::File>,
     trajectories_path: std::path::PathBuf,
     collisions_path: std::path::PathBuf,
@@ -201,8 +235,11 @@ impl CsvSink {
     pub fn create(out: &Path, outcome: &Outcome) -> Result<Self> {
         let trajectories_path = out.join("trajectories.csv");
         let collisions_path = out.join("collisions.csv");
+        let forces_path = out.join("forces.csv");
         let mut sink = Self {
             trajectories: create(&trajectories_path)?,
+            forces: create(&forces_path)?,
+            forces_path,
             collisions: create(&collisions_path)?,
             trajectories_path,
             collisions_path,
@@ -213,6 +250,8 @@ impl CsvSink {
             .with_context(|| format!("cannot write {}", sink.trajectories_path.display()))?;
         writeln!(sink.collisions, "{COLLISIONS_HEADER}")
             .with_context(|| format!("cannot write {}", sink.collisions_path.display()))?;
+        writeln!(sink.forces, "{FORCES_HEADER}")
+            .with_context(|| format!("cannot write {}", sink.forces_path.display()))?;
         sink.append(outcome)?;
         sink.flush()?;
         Ok(sink)
@@ -223,6 +262,8 @@ impl CsvSink {
         for s in &outcome.samples[self.samples..] {
             write_sample(&mut self.trajectories, outcome, s)
                 .with_context(|| format!("cannot write {}", self.trajectories_path.display()))?;
+            write_force(&mut self.forces, outcome, s)
+                .with_context(|| format!("cannot write {}", self.forces_path.display()))?;
         }
         self.samples = outcome.samples.len();
         for c in &outcome.collisions[self.contacts..] {
@@ -241,6 +282,9 @@ impl CsvSink {
         self.collisions
             .flush()
             .with_context(|| format!("cannot write {}", self.collisions_path.display()))?;
+        self.forces
+            .flush()
+            .with_context(|| format!("cannot write {}", self.forces_path.display()))?;
         Ok(())
     }
 }

@@ -4,15 +4,12 @@
 //! (never per cell).
 
 use lbm_particles::{
-    ContactEvent, ContactLaw, Disk, DragLaw, ExplicitForces, FlowField, Off, On, Particles,
-    Repulsion, Switch, Wall,
+    ContactEvent, ContactLaw, Disk, DragLaw, ExplicitForces, FlowField, ForceTerms, LiftVelocity,
+    Lubrication, Off, On, Particles, Repulsion, Switch, Wall,
 };
 use serde_json::Value;
 
 use crate::scene::{Effects, SceneDrag};
-
-/// Gap (cells) at which contacts act.
-pub const CONTACT_GAP_CELLS: f64 = 2.0;
 
 /// Virtual-mass coefficient of the resolved model (see [`lbm_particles::Particles`]).
 pub const RESOLVED_VIRTUAL_MASS: f64 = 1.0;
@@ -36,6 +33,9 @@ pub trait ParticleSide: Send {
     fn disks(&self) -> &[Disk];
     /// One step of dt = 1 under `hydro`.
     fn advance(&mut self, hydro: Hydro<'_>);
+    /// The hydrodynamic force and torque of the last step on each disk (empty before the first),
+    /// with the explicit model's terms.
+    fn hydro_forces(&self) -> Vec<HydroForce>;
     /// Contacts since the last call.
     fn take_events(&mut self) -> Vec<ContactEvent>;
     /// Seconds spent in contacts so far.
@@ -44,6 +44,17 @@ pub trait ParticleSide: Send {
     fn save(&self) -> Value;
     /// Restores a state saved by [`ParticleSide::save`].
     fn restore(&mut self, state: Value) -> anyhow::Result<()>;
+}
+
+/// The hydrodynamic force on one disk in one step (lattice units).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct HydroForce {
+    /// Force.
+    pub force: [f64; 2],
+    /// Torque about the centre.
+    pub torque: f64,
+    /// The explicit model's terms (drag, lift, added mass); none for the resolved model.
+    pub terms: Option<ForceTerms>,
 }
 
 /// What both models share: the disks and the laws that move them (lattice units).
@@ -65,6 +76,14 @@ pub struct ParticleSetup {
     pub added_mass_coefficient: f64,
     /// Lattice viscosity.
     pub viscosity: f64,
+    /// The relative velocity the explicit lift squares.
+    pub lift_velocity: LiftVelocity,
+    /// Gap (cells) at which contacts act and that position corrections keep.
+    pub contact_gap: f64,
+    /// Resolved model: lubrication below the cut-off gap.
+    pub lubrication: Option<Lubrication>,
+    /// Short-range repulsion over one cell.
+    pub repulsion: bool,
 }
 
 impl ParticleSetup {
@@ -73,12 +92,13 @@ impl ParticleSetup {
         p.gravity = self.gravity;
         p.fluid_density = 1.0;
         p.law = self.law;
-        // Contacts act one cell before touching and the position corrections keep that gap, so
-        // that at least one fluid cell stays between a disk and a wall or another disk (the
-        // coupling needs it: touching disks at tau close to 1/2 spin each other up through the
-        // sealed wedge); both models use the same rule so their trajectories compare.
-        p.contact_gap = CONTACT_GAP_CELLS;
-        p.min_gap = CONTACT_GAP_CELLS;
+        // Both models use the same contact rule so that their trajectories compare; at gap 0 the
+        // contacts act at the physical surface.
+        p.contact_gap = self.contact_gap;
+        p.min_gap = self.contact_gap;
+        if !self.repulsion {
+            return p;
+        }
         // Repulsion over one cell, scaled by the heaviest buoyant weight (as in the settling
         // validation): slows approaching disks before they can overlap.
         let weight = self
@@ -98,6 +118,7 @@ impl ParticleSetup {
 
 struct Resolved<R: Switch, K: Switch, G: Switch> {
     particles: Particles<R, K, G>,
+    last: Vec<HydroForce>,
 }
 
 struct Explicit<R: Switch, K: Switch, G: Switch, L: Switch, M: Switch> {
@@ -105,6 +126,7 @@ struct Explicit<R: Switch, K: Switch, G: Switch, L: Switch, M: Switch> {
     model: ExplicitForces<L, M, R>,
     forces: Vec<[f64; 2]>,
     torques: Vec<f64>,
+    terms: Vec<ForceTerms>,
 }
 
 fn save_particles<R: Switch, K: Switch, G: Switch>(p: &Particles<R, K, G>) -> Value {
@@ -117,9 +139,23 @@ impl<R: Switch, K: Switch, G: Switch> ParticleSide for Resolved<R, K, G> {
     }
     fn advance(&mut self, hydro: Hydro<'_>) {
         match hydro {
-            Hydro::Resolved { forces, torques } => self.particles.step(1.0, forces, torques),
+            Hydro::Resolved { forces, torques } => {
+                self.last = forces
+                    .iter()
+                    .zip(torques)
+                    .map(|(&force, &torque)| HydroForce {
+                        force,
+                        torque,
+                        terms: None,
+                    })
+                    .collect();
+                self.particles.step(1.0, forces, torques)
+            }
             Hydro::Explicit(_) => unreachable!("the resolved side gets momentum exchange"),
         }
+    }
+    fn hydro_forces(&self) -> Vec<HydroForce> {
+        self.last.clone()
     }
     fn take_events(&mut self) -> Vec<ContactEvent> {
         self.particles.take_events()
@@ -145,17 +181,25 @@ impl<R: Switch, K: Switch, G: Switch, L: Switch, M: Switch> ParticleSide
     fn advance(&mut self, hydro: Hydro<'_>) {
         match hydro {
             Hydro::Explicit(field) => {
-                self.model.forces(
-                    &self.particles.disks,
-                    field,
-                    1.0,
-                    &mut self.forces,
-                    &mut self.torques,
-                );
+                self.terms = self.model.terms(&self.particles.disks, field, 1.0);
+                self.forces.clear();
+                self.torques.clear();
+                self.forces.extend(self.terms.iter().map(ForceTerms::total));
+                self.torques.extend(self.terms.iter().map(|t| t.torque));
                 self.particles.step(1.0, &self.forces, &self.torques);
             }
             Hydro::Resolved { .. } => unreachable!("the explicit side samples the field"),
         }
+    }
+    fn hydro_forces(&self) -> Vec<HydroForce> {
+        self.terms
+            .iter()
+            .map(|t| HydroForce {
+                force: t.total(),
+                torque: t.torque,
+                terms: Some(*t),
+            })
+            .collect()
     }
     fn take_events(&mut self) -> Vec<ContactEvent> {
         self.particles.take_events()
@@ -214,7 +258,11 @@ impl ForSwitches for ResolvedBuilder<'_> {
         // explicit coupling (a sand disk at 2.5 cells of radius diverges within 100 steps
         // without this); the virtual-mass stabilisation removes it and is exact at steady motion.
         particles.virtual_mass = RESOLVED_VIRTUAL_MASS;
-        Box::new(Resolved { particles })
+        particles.lubrication = self.0.lubrication;
+        Box::new(Resolved {
+            particles,
+            last: Vec::new(),
+        })
     }
 }
 
@@ -232,6 +280,7 @@ impl ExplicitBuilder<'_> {
         };
         model.lift_coefficient = s.lift_coefficient;
         model.added_mass_coefficient = s.added_mass_coefficient;
+        model.lift_velocity = s.lift_velocity;
         let mut particles = s.particles::<R, K, G>();
         particles.added_mass = model.left_hand_added_mass();
         Box::new(Explicit {
@@ -239,6 +288,7 @@ impl ExplicitBuilder<'_> {
             model,
             forces: Vec::new(),
             torques: Vec::new(),
+            terms: Vec::new(),
         })
     }
 

@@ -7,7 +7,9 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use serde_json::{Value, json};
 
-use super::output::{inside_conduit, trajectory_difference, write_collisions, write_trajectories};
+use super::output::{
+    inside_conduit, trajectory_difference, write_collisions, write_forces, write_trajectories,
+};
 use super::{Run, plot};
 use crate::report::{Provenance, Report};
 
@@ -94,6 +96,12 @@ pub fn summary(run: &Run) -> Value {
             })
         })
         .collect();
+    let validity: BTreeMap<&str, Value> = o
+        .models
+        .iter()
+        .zip(&o.validity)
+        .map(|(m, v)| (m.as_str(), json!(v)))
+        .collect();
     json!({
         "scene": run.scene(),
         "lattice": d,
@@ -114,10 +122,12 @@ pub fn summary(run: &Run) -> Value {
         "run_id": o.run_id,
         "trajectory_difference": differences,
         "fields": o.fields,
+        "validity": validity,
     })
 }
 
-/// Writes trajectories.csv, collisions.csv, trajectories.png and summary.json into `out`.
+/// Writes trajectories.csv, collisions.csv, forces.csv, trajectories.png and summary.json into
+/// `out`.
 pub fn write_all(run: &mut Run, out: &Path) -> Result<()> {
     let start = Instant::now();
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
@@ -125,6 +135,7 @@ pub fn write_all(run: &mut Run, out: &Path) -> Result<()> {
     // even where the loop stopped on an output error.
     write_trajectories(&out.join("trajectories.csv"), run.outcome())?;
     write_collisions(&out.join("collisions.csv"), run.outcome())?;
+    write_forces(&out.join("forces.csv"), run.outcome())?;
     // A picture is not worth losing the summary over: a plotting failure is reported in it.
     let mut plot_error = None;
     if !run.scene().particles.disk.is_empty()
@@ -171,6 +182,23 @@ pub fn report(run: &Run) -> Report {
         error.insert("trajectory_difference_mean_m".to_string(), mean);
         error.insert("trajectory_difference_max_m".to_string(), max);
     }
+    // The worst model bounds the run: these are the fluid's distance from the incompressible
+    // range, with the scene's limits as their tolerances.
+    let worst = |f: fn(&super::ModelValidity) -> f64| o.validity.iter().map(f).fold(0.0, f64::max);
+    error.insert(
+        "max_density_deviation".to_string(),
+        worst(|v| v.max_density_deviation),
+    );
+    error.insert("max_mach".to_string(), worst(|v| v.max_mach));
+    let limits = &run.scene().validity;
+    let mut tolerance = BTreeMap::new();
+    tolerance.insert(
+        "max_density_deviation".to_string(),
+        limits.max_density_deviation,
+    );
+    tolerance.insert("max_mach".to_string(), limits.max_mach);
+    let within = error["max_density_deviation"] <= limits.max_density_deviation
+        && error["max_mach"] <= limits.max_mach;
     let stable = o.failure.is_none();
     let mut report = Report {
         case: "conduit".into(),
@@ -184,8 +212,11 @@ pub fn report(run: &Run) -> Report {
         stable,
         error,
         reference: "none: the force models are compared with each other (Dolansky's Fig. 1)".into(),
-        tolerance: BTreeMap::new(),
-        passed: stable && o.interrupted.is_none() && s["inside_conduit"].as_bool().unwrap_or(false),
+        tolerance,
+        passed: stable
+            && within
+            && o.interrupted.is_none()
+            && s["inside_conduit"].as_bool().unwrap_or(false),
         kernel: String::new(),
         simd_level: String::new(),
         threads: 0,

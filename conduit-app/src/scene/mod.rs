@@ -48,6 +48,23 @@ pub struct Scene {
     pub particles: ParticleSpec,
     /// Which effects are simulated.
     pub effects: Effects,
+    /// Limits of the physics the models are valid in: a run past one stops.
+    pub validity: Validity,
+}
+
+/// The range in which the lattice fluid is an incompressible Navier-Stokes solution and the
+/// particles move as a flow can move them. A run that leaves it has failed, finite or not.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Validity {
+    /// Largest |rho / rho0 - 1| over the fluid cells: the compressibility error is O(Ma^2).
+    pub max_density_deviation: f64,
+    /// Largest local Mach number |u| / c_s over the fluid cells.
+    pub max_mach: f64,
+    /// Largest disk speed as a multiple of the flow's reference speed, the larger of
+    /// inlet.max_velocity and the settling speed scale sqrt(pi d (rho_s/rho_f - 1) g / 2) of the
+    /// largest disk.
+    pub max_particle_speed_ratio: f64,
 }
 
 /// The conduit: a closed horizontal channel, inlet at x = 0, outlet at x = length.
@@ -208,6 +225,26 @@ pub enum SceneExchange {
     Ladd,
 }
 
+/// Which relative velocity the explicit lift squares.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SceneLiftVelocity {
+    /// The streamwise component (Wiberg & Smith 1985).
+    Streamwise,
+    /// The whole relative velocity (Dolansky's Eq. 1 as printed).
+    Magnitude,
+}
+
+/// Where the resolved bounce-back puts the disk surface.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SceneSurface {
+    /// Where each link crosses the circle (Bouzidi et al. 2001).
+    Interpolated,
+    /// At the link midpoints (Ladd 1994; the staircase disk).
+    Halfway,
+}
+
 /// Drag law of the explicit model.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -250,6 +287,22 @@ pub struct ParticleSpec {
     pub lift_coefficient: f64,
     /// Added-mass coefficient (explicit).
     pub added_mass_coefficient: f64,
+    /// The relative velocity the lift squares (explicit).
+    pub lift_velocity: SceneLiftVelocity,
+    /// Time (s) the disks are held at rest while the flow develops around them; both models
+    /// release them at this time.
+    pub release_time: f64,
+    /// Where the resolved model's bounce-back puts the disk surface on each link.
+    pub surface: SceneSurface,
+    /// Gap (cells) at which contacts act and that the position corrections keep; 0: at the
+    /// physical surface.
+    pub contact_gap_cells: f64,
+    /// Resolved model: lubrication correction for gaps below `lubrication_cutoff_cells`.
+    pub lubrication: bool,
+    /// Gap (cells) below which the lubrication correction acts.
+    pub lubrication_cutoff_cells: f64,
+    /// Short-range repulsion over one cell from other disks and walls (both models).
+    pub repulsion: bool,
     /// The disks.
     #[serde(default)]
     pub disk: Vec<DiskSpec>,
@@ -300,6 +353,10 @@ pub struct Derived {
     pub health_every: u64,
     /// Steps of the inlet ramp.
     pub ramp_steps: u64,
+    /// Steps the disks are held at rest.
+    pub release_steps: u64,
+    /// Reference speed of the particle-speed limit, lattice units.
+    pub particle_speed_reference: f64,
     /// Cells per radius of each disk.
     pub cells_per_radius: Vec<f64>,
     /// Gravity in lattice units.
@@ -444,6 +501,14 @@ impl Scene {
         let steps = units.steps_for(r.duration).max(1);
         let every = |t: f64| units.steps_for(t).max(1);
         self.check_particles(c, f, dx)?;
+        self.check_validity()?;
+        ensure!(
+            self.particles.release_time.is_finite()
+                && (0.0..=r.duration).contains(&self.particles.release_time),
+            "particles.release_time = {} s is out of range: [0, run.duration = {} s]",
+            self.particles.release_time,
+            r.duration
+        );
         let cells_per_radius = self.particles.disk.iter().map(|d| d.radius / dx).collect();
         // The near-1/2 warning depends on the operator: the entropic ones are the remedy.
         let mut warnings: Vec<String> = units
@@ -483,6 +548,8 @@ impl Scene {
             },
             health_every: every(r.health_interval),
             ramp_steps: units.steps_for(i.ramp_time),
+            release_steps: units.steps_for(self.particles.release_time),
+            particle_speed_reference: self.particle_speed_reference(f) * dt / dx,
             cells_per_radius,
             lattice_gravity: if self.effects.gravity {
                 units.acceleration_to_lattice(f.gravity)
@@ -491,6 +558,57 @@ impl Scene {
             },
             warnings,
         })
+    }
+
+    /// The speed (m/s) a disk's speed is bounded by: the larger of the inlet's peak and the
+    /// settling speed scale of the largest disk (gravity on).
+    fn particle_speed_reference(&self, f: &Fluid) -> f64 {
+        let ratio = self.particles.density / f.density;
+        let settling = self
+            .particles
+            .disk
+            .iter()
+            .map(|d| {
+                let g = if self.effects.gravity { f.gravity } else { 0.0 };
+                (core::f64::consts::PI * 2.0 * d.radius * (ratio - 1.0).abs() * g / 2.0).sqrt()
+            })
+            .fold(0.0, f64::max);
+        self.inlet.max_velocity.max(settling)
+    }
+
+    fn check_validity(&self) -> Result<()> {
+        let v = &self.validity;
+        ensure!(
+            v.max_density_deviation.is_finite()
+                && v.max_density_deviation > 0.0
+                && v.max_density_deviation <= 1.0,
+            "validity.max_density_deviation = {} is out of range: (0, 1]",
+            v.max_density_deviation
+        );
+        ensure!(
+            v.max_mach.is_finite() && v.max_mach > 0.0 && v.max_mach <= 1.0,
+            "validity.max_mach = {} is out of range: (0, 1]",
+            v.max_mach
+        );
+        ensure!(
+            v.max_particle_speed_ratio.is_finite() && v.max_particle_speed_ratio > 0.0,
+            "validity.max_particle_speed_ratio = {} is out of range: a finite value > 0",
+            v.max_particle_speed_ratio
+        );
+        let p = &self.particles;
+        ensure!(
+            p.contact_gap_cells.is_finite() && (0.0..=4.0).contains(&p.contact_gap_cells),
+            "particles.contact_gap_cells = {} is out of range: [0, 4]",
+            p.contact_gap_cells
+        );
+        ensure!(
+            p.lubrication_cutoff_cells.is_finite()
+                && p.lubrication_cutoff_cells > 0.0
+                && p.lubrication_cutoff_cells <= 4.0,
+            "particles.lubrication_cutoff_cells = {} is out of range: (0, 4]",
+            p.lubrication_cutoff_cells
+        );
+        Ok(())
     }
 
     fn check_particles(&self, c: &Conduit, f: &Fluid, dx: f64) -> Result<()> {

@@ -176,6 +176,7 @@ mod tests {
                     position: [x, 0.0],
                     velocity: [0.0; 2],
                     omega: 0.0,
+                    ..Sample::default()
                 })
                 .collect(),
             collisions: vec![],
@@ -183,6 +184,7 @@ mod tests {
             wall_seconds: 0.0,
             phases: Default::default(),
             entropic: vec![None],
+            validity: vec![],
             failure: None,
             fields: vec![],
             interrupted: None,

@@ -173,6 +173,7 @@ fn a_run_writes_every_output_and_the_models_agree() {
     }
     assert!(summary["mlups"].as_f64().unwrap() > 0.0);
     assert!(summary["alpha"]["resolved"]["solved"].as_u64().is_some());
+    check_forces(&out_dir, &summary);
     // The two force models carry the disks alike: each disk drifts ~1 cm downstream, and the
     // two trajectories stay within 3 cells (3 mm) of each other.
     for p in summary["trajectory_difference"]["per_particle"]
@@ -183,6 +184,95 @@ fn a_run_writes_every_output_and_the_models_agree() {
         assert!(max < 3e-3 * 1.5, "{p}");
         assert!(max > 0.0, "the models are distinct computations");
     }
+}
+
+/// `forces.csv`: a row per trajectory sample; the explicit model's terms add up to its force;
+/// the buoyant weight is (rho_s - rho_f) pi r^2 g per metre of depth; the disks stay at rest,
+/// where they were put, until `particles.release_time` (0.05 s).
+fn check_forces(out_dir: &Path, summary: &serde_json::Value) {
+    let text = std::fs::read_to_string(out_dir.join("forces.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(header[4], "fx_n_per_m");
+    assert_eq!(header.len(), 13);
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 31 * 2 * 2);
+    let scene = &summary["scene"];
+    let g = scene["fluid"]["gravity"].as_f64().unwrap();
+    let (rho_s, rho_f) = (
+        scene["particles"]["density"].as_f64().unwrap(),
+        scene["fluid"]["density"].as_f64().unwrap(),
+    );
+    let num = |r: &[&str], c: &str| r[col(c)].parse::<f64>().unwrap();
+    let mut explicit_rows = 0;
+    for r in &rows {
+        let k: usize = r[1].parse().unwrap();
+        let radius = scene["particles"]["disk"][k]["radius"].as_f64().unwrap();
+        let weight = -(rho_s - rho_f) * std::f64::consts::PI * radius * radius * g;
+        let w = num(r, "buoyant_weight_y_n_per_m");
+        assert!((w - weight).abs() <= 1e-9 * weight.abs(), "{w} vs {weight}");
+        if r[0] == "explicit" && num(r, "time_s") > 0.0 && !r[col("drag_x_n_per_m")].is_empty() {
+            explicit_rows += 1;
+            let fx = num(r, "drag_x_n_per_m") + num(r, "added_mass_x_n_per_m");
+            let fy = num(r, "drag_y_n_per_m")
+                + num(r, "lift_y_n_per_m")
+                + num(r, "added_mass_y_n_per_m");
+            assert!((fx - num(r, "fx_n_per_m")).abs() <= 1e-12 * fx.abs().max(1e-30));
+            assert!((fy - num(r, "fy_n_per_m")).abs() <= 1e-12 * fy.abs().max(1e-30));
+        }
+        if r[0] == "resolved" {
+            assert!(
+                r[col("drag_x_n_per_m")].is_empty(),
+                "no terms for the resolved model"
+            );
+        }
+    }
+    assert!(explicit_rows > 0);
+    let trajectories = std::fs::read_to_string(out_dir.join("trajectories.csv")).unwrap();
+    let release = scene["particles"]["release_time"].as_f64().unwrap();
+    let mut held = 0;
+    for l in trajectories.lines().skip(1) {
+        let v: Vec<&str> = l.split(',').collect();
+        let k: usize = v[1].parse().unwrap();
+        if v[3].parse::<f64>().unwrap() <= release - 1e-9 {
+            held += 1;
+            let disk = &scene["particles"]["disk"][k];
+            let (x, x0) = (v[4].parse::<f64>().unwrap(), disk["x"].as_f64().unwrap());
+            assert!((x - x0).abs() <= 1e-12 * x0, "{l}");
+            assert_eq!(v[6].parse::<f64>().unwrap(), 0.0, "{l}");
+            assert_eq!(v[7].parse::<f64>().unwrap(), 0.0, "{l}");
+        }
+    }
+    if release > 0.0 {
+        assert!(held > 0);
+    }
+}
+
+/// Disks held until `particles.release_time`, and the forces written all the same.
+#[test]
+fn disks_are_held_until_their_release() {
+    let dir = tmp("release");
+    let out_dir = dir.join("out");
+    let scene = small_scene(&dir, "[particles]\nrelease_time = 0.05\n");
+    let out = conduit(&[
+        "--json",
+        "run",
+        &scene,
+        "--out",
+        out_dir.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(summary["scene"]["particles"]["release_time"], 0.05);
+    check_forces(&out_dir, &summary);
 }
 
 #[test]
@@ -342,21 +432,80 @@ fn the_default_scene_completes_with_kbc() {
     }
 }
 
-/// The default scene with the operator, the alpha entropic one at threshold 1e-2 (the
-/// paper's Karlin et al. 2002 ELBM), also runs to its end with every disk inside the conduit, and
-/// the alpha solve was at work in both fluids. (KBC stays the default: with the alpha operator the
-/// two force models end further apart; the README gives the figures.)
+/// The default scene with the paper's operator, the alpha entropic one (Karlin et al. 2002): the
+/// run either stays inside every `[validity]` limit to its end or stops with the limit it passed
+/// named; a run past a limit never reports `passed`.
 #[test]
-fn the_default_scene_completes_with_the_alpha_entropic_operator() {
+fn the_default_scene_with_the_alpha_entropic_operator_stays_valid_or_says_why_not() {
     let (_, path) = scene_file(
         "default-entropic",
         "[lattice]\noperator = \"entropic\"\nentropic_threshold = 1e-2\n[run]\nfield_interval = 0\n",
     );
     let out = conduit(&["--json", "run", &path, "--quiet"]);
-    let s = completed_default_scene(&out);
+    let report = json_of(&out);
+    let s = &report["details"];
+    let deviation = report["error"]["max_density_deviation"].as_f64().unwrap();
+    let mach = report["error"]["max_mach"].as_f64().unwrap();
+    if report["stable"] == true {
+        assert_eq!(s["steps"], 3600);
+        assert!(deviation <= 0.05 && mach <= 0.3, "{}", report["error"]);
+        for model in ["resolved", "explicit"] {
+            assert!(s["alpha"][model]["solved"].as_u64().unwrap() > 0);
+        }
+    } else {
+        let failure = s["failure"].as_str().unwrap();
+        assert!(failure.contains("validity."), "{failure}");
+        assert_eq!(report["passed"], false);
+        assert_eq!(out.status.code(), Some(1));
+    }
+}
+
+/// A run past a `[validity]` limit stops there, names the key and the place, reports
+/// `stable: false` and `passed: false`, and `summary.json` keeps each model's figures.
+#[test]
+fn a_run_past_a_validity_limit_stops_and_never_passes() {
+    let dir = tmp("validity");
+    let out_dir = dir.join("out");
+    let scene = small_scene(&dir, "[validity]\nmax_density_deviation = 1e-6\n");
+    let out = conduit(&[
+        "--json",
+        "run",
+        &scene,
+        "--out",
+        out_dir.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    let report = json_of(&out);
+    assert_eq!(report["stable"], false);
+    assert_eq!(report["passed"], false);
+    assert_eq!(report["tolerance"]["max_density_deviation"], 1e-6);
+    assert!(report["error"]["max_density_deviation"].as_f64().unwrap() > 1e-6);
+    let failure = report["details"]["failure"].as_str().unwrap();
+    for part in [
+        "validity.max_density_deviation = 0.000001",
+        "at step ",
+        "cell (",
+        "time ",
+    ] {
+        assert!(failure.contains(part), "{failure}");
+    }
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("summary.json")).unwrap())
+            .unwrap();
     for model in ["resolved", "explicit"] {
-        let solved = s["alpha"][model]["solved"].as_u64().unwrap();
-        assert!(solved > 0, "{model}: {}", s["alpha"]);
+        for key in [
+            "max_density_deviation",
+            "max_mach",
+            "max_particle_speed_m_s",
+            "max_fluid_speed_m_s",
+        ] {
+            assert!(
+                summary["validity"][model][key].as_f64().is_some(),
+                "{model}.{key}: {}",
+                summary["validity"]
+            );
+        }
     }
 }
 

@@ -3,7 +3,7 @@
 
 use lbm_boundaries::{DomainSides, Obstacle, Solid};
 use lbm_core::{Bgk, CellFlags, D2Q9, Grid, Periodic, Simulation, UniformForce, flags::kind};
-use lbm_particles::{Disk, DiskCoupling, Exchange, WithDisks};
+use lbm_particles::{Disk, DiskCoupling, Exchange, SurfaceRule, WithDisks};
 
 /// Largest |F| over `steps` steps on a disk carried by a uniform periodic flow at its own velocity.
 fn carried_disk_force(exchange: Exchange, steps: usize) -> f64 {
@@ -46,6 +46,61 @@ fn carried_disk_feels_no_force_galilean_invariant() {
     assert!(ladd > 1e-4, "Ladd force {ladd}");
 }
 
+/// Mean fluid velocity through a periodic array of disks held at rest, driven by a body force,
+/// at steady state: the array's permeability.
+fn array_flow(center: [f64; 2], surface: SurfaceRule) -> f64 {
+    let n = 32;
+    let disk = Disk::at_rest(center, 7.3, 2.0);
+    let coupled = WithDisks {
+        sides: Periodic,
+        disks: DiskCoupling::new(n, n, vec![disk]).with_surface(surface),
+    };
+    let mut sim =
+        Simulation::<D2Q9, f64, _>::new(Grid::new_2d(n, n).unwrap(), Bgk::new(0.8).unwrap())
+            .with_force(UniformForce([1e-6, 0.0, 0.0]))
+            .with_halo(coupled);
+    // Steady: the viscous time (32 cells)^2 / nu = 10,000 steps, run two and a half times over.
+    for _ in 0..25_000 {
+        sim.step();
+    }
+    let mut momentum = 0.0;
+    for y in 0..n {
+        for x in 0..n {
+            if !sim.halo().disks.is_solid(x, y) {
+                let (rho, u) = sim.macroscopic(x, y, 0);
+                momentum += rho * u[0];
+            }
+        }
+    }
+    momentum / (n * n) as f64
+}
+
+/// The flow through a periodic array of disks does not depend on where the disks sit relative to
+/// the grid. The staircase (halfway) disk changes shape as it shifts by fractions of a cell; the
+/// interpolated bounce-back (Bouzidi et al. 2001) puts the surface where it is, so the flow it
+/// lets through varies less over the same shifts.
+#[test]
+fn interpolated_surface_flow_depends_less_on_the_disk_position_in_the_cell() {
+    let shifts = [0.0, 0.17, 0.33, 0.5];
+    let spread = |surface| {
+        let flows: Vec<f64> = shifts
+            .iter()
+            .map(|&s| array_flow([16.0 + s, 16.0 + 0.6 * s], surface))
+            .collect();
+        let (lo, hi) = flows.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &d| {
+            (lo.min(d), hi.max(d))
+        });
+        assert!(lo > 0.0, "flow along the force: {flows:?}");
+        (hi - lo) / (0.5 * (hi + lo))
+    };
+    let halfway = spread(SurfaceRule::Halfway);
+    let interpolated = spread(SurfaceRule::Interpolated);
+    println!(
+        "relative flow spread over sub-cell shifts: halfway {halfway:.3e}, interpolated {interpolated:.3e}"
+    );
+    assert!(interpolated < 0.3 * halfway, "{interpolated} vs {halfway}");
+}
+
 /// A resting disk gives the same bounce-back and drag as a fixed obstacle built from the same cells
 /// (lbm-boundaries, halfway bounce-back), in a body-force driven periodic flow.
 #[test]
@@ -56,7 +111,7 @@ fn resting_disk_matches_fixed_obstacle() {
     let grid = Grid::new_2d(nx, ny).unwrap();
     let coupled = WithDisks {
         sides: Periodic,
-        disks: DiskCoupling::new(nx, ny, vec![disk]),
+        disks: DiskCoupling::new(nx, ny, vec![disk]).with_surface(SurfaceRule::Halfway),
     };
     let mut a = Simulation::<D2Q9, f64, _>::new(grid, Bgk::new(0.9).unwrap())
         .with_force(force)

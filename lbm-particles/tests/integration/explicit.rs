@@ -5,7 +5,7 @@
 //! by the bilinear sampler, so these comparisons hold to round-off where time is exact.
 
 use lbm_particles::{
-    Disk, DragLaw, ExplicitForces, FlowField, Off, On, Particles, VelocityGrid, Wall,
+    Disk, DragLaw, ExplicitForces, FlowField, LiftVelocity, Off, On, Particles, VelocityGrid, Wall,
 };
 
 /// A field given by a closure, sampled at the cell centres of an nx x ny grid.
@@ -238,4 +238,29 @@ fn drag_coefficients_fall_with_reynolds_number_on_each_branch() {
     }
     // Schiller-Naumann meets the Newton value within 1% at Re = 1000.
     assert!((DragLaw::Sphere.coefficient(999.999) / 0.44 - 1.0).abs() < 0.01);
+}
+
+#[test]
+fn lift_squares_the_streamwise_relative_velocity_unless_asked_for_the_magnitude() {
+    // u = (U, K (y - y_c)): the vertical velocity differs between the top and the bottom of a disk
+    // at rest, the streamwise one does not. Wiberg & Smith's streamwise form sees no lift; the
+    // magnitude printed in Dolansky's Eq. 1 sees (K r)^2 - (K r)^2 = 0 too at the centre line, so
+    // the disk sits above it: v_T = K (y_d + r - y_c), v_B = K (y_d - r - y_c), and
+    // v_T^2 - v_B^2 = 4 K^2 r (y_d - y_c).
+    let (u0, k, yc, yd, r) = (0.04, 1e-3, 30.0, 34.0, 3.0);
+    let field = Analytic {
+        nx: 100,
+        ny: 60,
+        u: move |p: [f64; 2]| [u0, k * (p[1] - yc)],
+    };
+    let disk = Disk::at_rest([50.0, yd], r, 2.5);
+    let mut streamwise: ExplicitForces<On, Off, Off> = ExplicitForces::new(RHO, NU);
+    assert_eq!(streamwise.lift_velocity, LiftVelocity::Streamwise);
+    let lift = streamwise.terms(&[disk], &field, 1.0)[0].lift[1];
+    assert!(lift.abs() < 1e-18, "{lift}");
+    let mut magnitude: ExplicitForces<On, Off, Off> = ExplicitForces::new(RHO, NU);
+    magnitude.lift_velocity = LiftVelocity::Magnitude;
+    let lift = magnitude.terms(&[disk], &field, 1.0)[0].lift[1];
+    let exact = RHO * r * magnitude.lift_coefficient * 4.0 * k * k * r * (yd - yc);
+    assert!((lift - exact).abs() < 1e-9 * exact, "{lift} vs {exact}");
 }
