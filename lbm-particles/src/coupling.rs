@@ -77,6 +77,8 @@ pub struct DiskCoupling {
     exchange: Exchange,
     #[cfg_attr(feature = "serde", serde(default))]
     surface: SurfaceRule,
+    #[cfg_attr(feature = "serde", serde(default))]
+    seal: f64,
     forces: Vec<[f64; 2]>,
     torques: Vec<f64>,
     mean_forces: Vec<[f64; 2]>,
@@ -97,6 +99,7 @@ impl DiskCoupling {
             covered: vec![Vec::new(); n],
             exchange: Exchange::default(),
             surface: SurfaceRule::default(),
+            seal: 0.0,
             forces: vec![[0.0; 2]; n],
             torques: vec![0.0; n],
             mean_forces: vec![[0.0; 2]; n],
@@ -114,6 +117,16 @@ impl DiskCoupling {
     /// Selects where the bounce-back puts the surface on each link.
     pub fn with_surface(mut self, surface: SurfaceRule) -> Self {
         self.surface = surface;
+        self
+    }
+
+    /// Seals gaps narrower than about two `width`s: a fluid cell whose centre lies within `width`
+    /// of a disk's surface and within `width` of the bed or roof (y = 0, y = ny) or of another
+    /// disk is covered by that disk. Such a cell, nearly enclosed between two surfaces, is no
+    /// resolved fluid (at tau near 1/2 its density and speed run away as the gap closes); the
+    /// lubrication correction supplies the squeeze force there. 0 (the default) seals nothing.
+    pub fn with_seal(mut self, width: f64) -> Self {
+        self.seal = width.max(0.0);
         self
     }
 
@@ -212,6 +225,9 @@ impl DiskCoupling {
                 }
             }
         }
+        if self.seal > 0.0 {
+            self.seal_gaps(&mut covered);
+        }
         let mut newly_covered = Vec::new();
         let mut uncovered = Vec::new();
         if !self.first {
@@ -245,6 +261,40 @@ impl DiskCoupling {
         self.covered = covered;
         self.first = false;
         (newly_covered, uncovered)
+    }
+
+    /// Covers the cells of gaps narrower than the seal (see [`Self::with_seal`]).
+    fn seal_gaps(&mut self, covered: &mut [Vec<usize>]) {
+        let w = self.seal;
+        let ny = self.ny as f64;
+        for (k, d) in self.disks.iter().enumerate() {
+            let reach = d.radius + w + 1.0;
+            let x0 = (d.center[0] - reach).floor().max(0.0) as usize;
+            let y0 = (d.center[1] - reach).floor().max(0.0) as usize;
+            let x1 = ((d.center[0] + reach).ceil().max(0.0) as usize).min(self.nx);
+            let y1 = ((d.center[1] + reach).ceil().max(0.0) as usize).min(self.ny);
+            for y in y0..y1 {
+                for x in x0..x1 {
+                    let c = y * self.nx + x;
+                    if self.owner[c] != NONE {
+                        continue;
+                    }
+                    let p = Self::centre(x, y);
+                    let own = (p[0] - d.center[0]).hypot(p[1] - d.center[1]) - d.radius;
+                    if !(0.0..w).contains(&own) {
+                        continue;
+                    }
+                    let near_side = p[1] < w || ny - p[1] < w;
+                    let near_disk = self.disks.iter().enumerate().any(|(j, e)| {
+                        j != k && (p[0] - e.center[0]).hypot(p[1] - e.center[1]) - e.radius < w
+                    });
+                    if near_side || near_disk {
+                        self.owner[c] = k as u32;
+                        covered[k].push(c);
+                    }
+                }
+            }
+        }
     }
 
     fn add(&mut self, k: usize, at: [f64; 2], momentum: [f64; 2]) {
@@ -346,9 +396,11 @@ impl DiskCoupling {
                     let rho: f64 = (0..9).map(|i| data[at(i, fxu, fyu)].f64()).sum();
                     // The second fluid node behind x_f, for the interpolation at q < 1/2.
                     let (bx, by) = (fx - c[0] as i64, fy - c[1] as i64);
+                    // A sealed cell lies outside the circle: its links end halfway.
+                    let sealed = !disk.contains(Self::centre(sx as usize, sy as usize));
                     let fraction = match self.surface {
-                        SurfaceRule::Halfway => 0.5,
-                        SurfaceRule::Interpolated => link_fraction(&disk, node, cq),
+                        SurfaceRule::Interpolated if !sealed => link_fraction(&disk, node, cq),
+                        _ => 0.5,
                     };
                     let (q_link, behind) = if fraction < 0.5 && !fluid_at(&self.owner, bx, by) {
                         (0.5, None)

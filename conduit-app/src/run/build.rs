@@ -148,7 +148,8 @@ impl Run {
                         };
                         let coupling = DiskCoupling::new(derived.nx, derived.ny, disks.clone())
                             .with_exchange(exchange)
-                            .with_surface(surface);
+                            .with_surface(surface)
+                            .with_seal(scene.particles.seal_cells);
                         (
                             channel(&scene, &derived, coupling)?,
                             particles::resolved(&setup, scene.effects),

@@ -303,6 +303,9 @@ pub struct ParticleSpec {
     pub lubrication_cutoff_cells: f64,
     /// Short-range repulsion over one cell from other disks and walls (both models).
     pub repulsion: bool,
+    /// Resolved model: fluid cells within this many cells of a disk and of the bed, the roof or
+    /// another disk are covered by the disk (0: none).
+    pub seal_cells: f64,
     /// The disks.
     #[serde(default)]
     pub disk: Vec<DiskSpec>,
@@ -600,6 +603,11 @@ impl Scene {
             p.contact_gap_cells.is_finite() && (0.0..=4.0).contains(&p.contact_gap_cells),
             "particles.contact_gap_cells = {} is out of range: [0, 4]",
             p.contact_gap_cells
+        );
+        ensure!(
+            p.seal_cells.is_finite() && (0.0..=2.0).contains(&p.seal_cells),
+            "particles.seal_cells = {} is out of range: [0, 2]",
+            p.seal_cells
         );
         ensure!(
             p.lubrication_cutoff_cells.is_finite()

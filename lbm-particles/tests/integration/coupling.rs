@@ -179,3 +179,38 @@ fn mean_force_averages_the_last_two_steps() {
         previous = (f, t);
     }
 }
+
+/// A disk resting 0.3 cells above the bed: the cells under it, 0.5 cells from the bed and 0.3 to
+/// 0.6 cells from the disk, are nearly enclosed. A seal of 0.75 cells covers them and leaves the
+/// cells beside the contact fluid; without a seal they stay fluid.
+#[test]
+fn a_seal_covers_the_cells_of_a_closing_gap_only() {
+    let (nx, ny) = (40, 20);
+    let disk = Disk::at_rest([20.0, 4.3], 4.0, 2.5);
+    let run = |seal: f64| {
+        let coupling = DiskCoupling::new(nx, ny, vec![disk]).with_seal(seal);
+        let mut sim =
+            Simulation::<D2Q9, f64, _>::new(Grid::new_2d(nx, ny).unwrap(), Bgk::new(0.8).unwrap())
+                .with_halo(WithDisks {
+                    sides: Periodic,
+                    disks: coupling,
+                });
+        sim.step();
+        sim.halo().disks.clone()
+    };
+    let open = run(0.0);
+    let sealed = run(0.75);
+    // Cells 19 and 20 of the bottom row lie inside the disk; 18 and 21 are 0.085 cells from its
+    // surface, 17 and 22 0.55, 16 and 23 1.17 (beyond the seal).
+    for x in [17usize, 18, 21, 22] {
+        let centre = [x as f64 + 0.5, 0.5];
+        let gap = (centre[0] - 20.0).hypot(centre[1] - 4.3) - 4.0;
+        assert!(gap > 0.0 && gap < 0.75, "cell {x}: gap {gap}");
+        assert!(!open.is_solid(x, 0), "cell {x} is fluid without a seal");
+        assert!(sealed.is_solid(x, 0), "cell {x} is sealed");
+    }
+    // Far from the contact nothing changes.
+    assert!(!sealed.is_solid(16, 0) && !sealed.is_solid(23, 0));
+    assert!(!sealed.is_solid(10, 0) && !sealed.is_solid(30, 0));
+    assert!(sealed.covered_cells(0) > open.covered_cells(0));
+}
