@@ -56,6 +56,18 @@ fn json_of(out: &Output) -> serde_json::Value {
     serde_json::from_str(last).unwrap_or_else(|e| panic!("{e}: {text}"))
 }
 
+/// `conduit --json run SCENE --out OUT --quiet`.
+fn run_into(scene: &str, out: &Path) -> Output {
+    conduit(&[
+        "--json",
+        "run",
+        scene,
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ])
+}
+
 /// Writes `extra` after the small viscous scene into `dir/scene.toml`.
 fn small_scene(dir: &Path, extra: &str) -> String {
     let text = std::fs::read_to_string(scene_path("small_viscous.toml")).unwrap();
@@ -138,14 +150,7 @@ fn bad_scenes_are_refused_naming_the_key() {
 fn a_run_writes_every_output_and_the_models_agree() {
     let dir = tmp("full");
     let out_dir = dir.join("out");
-    let out = conduit(&[
-        "--json",
-        "run",
-        &scene_path("small_viscous.toml"),
-        "--out",
-        out_dir.to_str().unwrap(),
-        "--quiet",
-    ]);
+    let out = run_into(&scene_path("small_viscous.toml"), &out_dir);
     assert!(
         out.status.success(),
         "{}",
@@ -255,14 +260,7 @@ fn disks_are_held_until_their_release() {
     let dir = tmp("release");
     let out_dir = dir.join("out");
     let scene = small_scene(&dir, "[particles]\nrelease_time = 0.05\n");
-    let out = conduit(&[
-        "--json",
-        "run",
-        &scene,
-        "--out",
-        out_dir.to_str().unwrap(),
-        "--quiet",
-    ]);
+    let out = run_into(&scene, &out_dir);
     assert!(
         out.status.success(),
         "{}",
@@ -370,14 +368,7 @@ fn default_scene_with_bgk_is_stopped_by_the_health_monitor() {
         "[lattice]\noperator = \"bgk\"\n[run]\nfield_interval = 0\n",
     );
     let out_dir = dir.join("out");
-    let out = conduit(&[
-        "--json",
-        "run",
-        &path,
-        "--out",
-        out_dir.to_str().unwrap(),
-        "--quiet",
-    ]);
+    let out = run_into(&path, &out_dir);
     assert_eq!(out.status.code(), Some(1));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("BGK at tau"), "warned up front: {err}");
@@ -467,14 +458,7 @@ fn a_run_past_a_validity_limit_stops_and_never_passes() {
     let dir = tmp("validity");
     let out_dir = dir.join("out");
     let scene = small_scene(&dir, "[validity]\nmax_density_deviation = 1e-6\n");
-    let out = conduit(&[
-        "--json",
-        "run",
-        &scene,
-        "--out",
-        out_dir.to_str().unwrap(),
-        "--quiet",
-    ]);
+    let out = run_into(&scene, &out_dir);
     assert_eq!(out.status.code(), Some(1));
     let report = json_of(&out);
     assert_eq!(report["stable"], false);
