@@ -24,7 +24,10 @@
 //!    per cent).
 //! 3. The momentum exchanged on the links, Galilean-invariant (Wen et al. 2014, J. Comput. Phys.
 //!    266:161) dF = f*_q (c_q - u_w) + f_opp (c_q + u_w) by default or Ladd's (f*_q + f_opp) c_q,
-//!    adds up to the hydrodynamic force and torque (about each disk's centre) of the step.
+//!    adds up to the hydrodynamic force and torque (about each disk's centre) of the step, less
+//!    the share 2 w_q c_q rho_m of the mean density rho_m at the links' fluid nodes: a gauge
+//!    pressure, which is no change for a disk wholly in fluid and keeps the lattice's absolute
+//!    pressure rho c_s^2 from pressing a disk onto the bed or another disk it touches.
 //!
 //! Disks must stay at least one cell away from the domain sides (contacts and repulsion keep them
 //! there); solid cells' own populations are meaningless and excluded from health checks through
@@ -378,6 +381,10 @@ impl DiskCoupling {
         for k in 0..self.disks.len() {
             let disk = self.disks[k];
             let (mut force, mut torque) = ([0.0f64; 2], 0.0f64);
+            // Sums of the links' share 2 w_q c_q of a uniform pressure, and of its torque, with the
+            // density at the links' fluid nodes, to take out the ambient pressure (see below).
+            let (mut uniform, mut uniform_torque) = ([0.0f64; 2], 0.0f64);
+            let (mut rho_sum, mut links) = (0.0f64, 0usize);
             for &s in &self.covered[k] {
                 let (sx, sy) = ((s % self.nx) as i64, (s / self.nx) as i64);
                 for q in 1..9 {
@@ -433,8 +440,29 @@ impl DiskCoupling {
                     };
                     force[0] += df[0];
                     force[1] += df[1];
-                    torque += cross([point[0] - disk.center[0], point[1] - disk.center[1]], df);
+                    let arm = [point[0] - disk.center[0], point[1] - disk.center[1]];
+                    torque += cross(arm, df);
+                    let share = [2.0 * D2Q9::W[q] * cq[0], 2.0 * D2Q9::W[q] * cq[1]];
+                    uniform[0] += share[0];
+                    uniform[1] += share[1];
+                    uniform_torque += cross(arm, share);
+                    rho_sum += rho;
+                    links += 1;
                 }
+            }
+            // Only pressure differences act. Around a disk wholly in fluid the shares of a uniform
+            // pressure cancel exactly (as many links enter as leave along every lattice line, and
+            // their torques cancel in pairs), so this changes nothing; a disk whose surface meets
+            // the bed or another disk without a fluid node between (touching, or sealed cells)
+            // would otherwise be pressed there by the whole lattice pressure rho c_s^2 over the
+            // contact (336 N/m on a resting 4 mm disk at 50 cells, 450 times its weight). The
+            // contact then sees the mean pressure around the disk, as fluid in the roughness of a
+            // real contact does; the lubrication correction supplies the squeeze.
+            if links > 0 {
+                let ambient = rho_sum / links as f64;
+                force[0] -= ambient * uniform[0];
+                force[1] -= ambient * uniform[1];
+                torque -= ambient * uniform_torque;
             }
             self.forces[k][0] += force[0];
             self.forces[k][1] += force[1];

@@ -12,8 +12,14 @@
 //! a plane). A lattice Boltzmann fluid resolves the gap flow down to about a cell; below the
 //! cut-off gap h_c it misses the singular part, so the correction adds only the difference
 //! F(h) - F(h_c), zero at h_c and continuous, as Nguyen & Ladd do for spheres. The force opposes the
-//! relative normal motion (it slows approach and separation alike) and is capped at the gap `floor`
-//! so that an explicit step stays stable at contact.
+//! relative normal motion (it slows approach and separation alike) and is capped at the gap `floor`.
+//!
+//! The resistance grows without bound as the gap closes, so an explicit step with it overshoots: a
+//! disk resting on the bed was kicked back and forth by the correction and the contact, and its
+//! velocity settled at a spurious +0.076 m/s (the moving-wall bounce-back pumped the fluid with it)
+//! while its position did not move. [`Lubrication::damp`] therefore takes the step implicitly
+//! (backward Euler on the relative normal velocity, v' = v / (1 + k dt / m*)): it slows a closing
+//! or opening gap by any factor up to stopping it, and never reverses it, for any step.
 
 use crate::broad_phase::near_pairs;
 use crate::contact::Wall;
@@ -50,7 +56,52 @@ impl Lubrication {
             * singular.max(0.0)
     }
 
-    /// Adds the correction to `total` (one force per disk): every pair and every disk-wall gap
+    /// Takes the correction over a step `dt` implicitly on the velocities of `disks` (`masses`: the
+    /// inertia each disk's translation carries, added mass included): for each pair and each
+    /// disk-wall gap below the cut-off the relative normal velocity v becomes v / (1 + k dt / m*),
+    /// k the resistance, m* the reduced mass (the disk's mass for a wall), by equal and opposite
+    /// impulses along the line of centres (pairs in order, then walls: Gauss-Seidel).
+    pub fn damp(&self, disks: &mut [Disk], masses: &[f64], walls: &[Wall], dt: f64) {
+        assert_eq!(masses.len(), disks.len(), "one mass per disk");
+        for (i, j) in near_pairs(disks, self.cutoff) {
+            let (a, b) = (&disks[i], &disks[j]);
+            let d = [b.center[0] - a.center[0], b.center[1] - a.center[1]];
+            let dist = (d[0] * d[0] + d[1] * d[1]).sqrt();
+            if dist == 0.0 {
+                continue;
+            }
+            let n = [d[0] / dist, d[1] / dist];
+            let effective = a.radius * b.radius / (a.radius + b.radius);
+            let k = self.resistance(effective, dist - a.radius - b.radius);
+            if k == 0.0 {
+                continue;
+            }
+            let opening =
+                (b.velocity[0] - a.velocity[0]) * n[0] + (b.velocity[1] - a.velocity[1]) * n[1];
+            let reduced = masses[i] * masses[j] / (masses[i] + masses[j]);
+            // Impulse on b along n that takes the opening speed to opening / (1 + k dt / m*).
+            let impulse = -reduced * opening * (k * dt / reduced) / (1.0 + k * dt / reduced);
+            for c in 0..2 {
+                disks[i].velocity[c] -= impulse * n[c] / masses[i];
+                disks[j].velocity[c] += impulse * n[c] / masses[j];
+            }
+        }
+        for (i, d) in disks.iter_mut().enumerate() {
+            for w in walls {
+                let k = self.resistance(d.radius, w.distance(d.center) - d.radius);
+                if k == 0.0 {
+                    continue;
+                }
+                let opening = d.velocity[0] * w.normal[0] + d.velocity[1] * w.normal[1];
+                let change = -opening * (k * dt / masses[i]) / (1.0 + k * dt / masses[i]);
+                d.velocity[0] += change * w.normal[0];
+                d.velocity[1] += change * w.normal[1];
+            }
+        }
+    }
+
+    /// Adds the correction to `total` (one force per disk) as explicit forces at the present
+    /// velocities (a diagnostic: [`Lubrication::damp`] is what a time step should use): every pair and every disk-wall gap
     /// below the cut-off, along the line of centres (the wall's normal).
     pub fn add_forces(&self, disks: &[Disk], walls: &[Wall], total: &mut [[f64; 2]]) {
         for (i, j) in near_pairs(disks, self.cutoff) {
@@ -117,6 +168,50 @@ mod tests {
                 (closed_form / quadrature - 1.0).abs() < 1e-6,
                 "a = {a}, h = {h}: {closed_form} against {quadrature}"
             );
+        }
+    }
+
+    #[test]
+    fn the_implicit_step_slows_a_gap_without_reversing_it_for_any_step() {
+        let lub = Lubrication {
+            viscosity: 0.1,
+            cutoff: 1.0,
+            floor: 1e-3,
+        };
+        let bed = Wall::box_walls(100.0, 100.0)[2];
+        for dt in [1e-3, 1.0, 1e3] {
+            // A disk nearly touching the bed and approaching it.
+            let mut d = [Disk::at_rest([10.0, 3.01], 3.0, 2.5)];
+            d[0].velocity = [0.2, -0.5];
+            let m = [d[0].mass()];
+            lub.damp(&mut d, &m, &[bed], dt);
+            let k = lub.resistance(3.0, 0.01);
+            let expected = -0.5 / (1.0 + k * dt / m[0]);
+            assert!(
+                (d[0].velocity[1] - expected).abs() < 1e-12,
+                "dt {dt}: {:?}",
+                d[0]
+            );
+            assert!(d[0].velocity[1] < 0.0 && d[0].velocity[1] > -0.5);
+            assert_eq!(
+                d[0].velocity[0], 0.2,
+                "the tangential velocity is untouched"
+            );
+            // Two disks separating: the opening speed shrinks, momentum is kept.
+            let mut pair = [
+                Disk::at_rest([0.0, 0.0], 3.0, 2.5),
+                Disk::at_rest([5.2, 0.0], 2.0, 2.5),
+            ];
+            pair[0].velocity = [-0.3, 0.1];
+            pair[1].velocity = [0.4, 0.0];
+            let masses = [pair[0].mass(), pair[1].mass()];
+            let before = masses[0] * pair[0].velocity[0] + masses[1] * pair[1].velocity[0];
+            lub.damp(&mut pair, &masses, &[], dt);
+            let after = masses[0] * pair[0].velocity[0] + masses[1] * pair[1].velocity[0];
+            let opening = pair[1].velocity[0] - pair[0].velocity[0];
+            assert!(opening > 0.0 && opening < 0.7, "dt {dt}: {opening}");
+            assert!((after - before).abs() < 1e-12 * before.abs().max(1.0));
+            assert_eq!(pair[0].velocity[1], 0.1);
         }
     }
 

@@ -156,17 +156,16 @@ impl<R: Switch, K: Switch, G: Switch> Particles<R, K, G> {
             }
             if K::ON {
                 self.add_repulsion(&mut total);
-                if let Some(lub) = self.lubrication {
-                    lub.add_forces(&self.disks, &self.walls, &mut total);
-                }
             }
             self.previous_acceleration
                 .resize(self.disks.len(), [0.0; 3]);
             let (c, c_m) = (self.virtual_mass, self.added_mass);
+            let mut masses = vec![0.0; self.disks.len()];
             for (i, d) in self.disks.iter_mut().enumerate() {
                 let displaced = self.fluid_density * d.area();
                 let fluid_mass = c * displaced;
                 let m = d.mass() + fluid_mass + c_m * displaced;
+                masses[i] = m;
                 let a_prev = self.previous_acceleration[i];
                 let a = [
                     (total[i][0] + fluid_mass * a_prev[0]) / m,
@@ -174,8 +173,6 @@ impl<R: Switch, K: Switch, G: Switch> Particles<R, K, G> {
                 ];
                 d.velocity[0] += sub * a[0];
                 d.velocity[1] += sub * a[1];
-                d.center[0] += sub * d.velocity[0];
-                d.center[1] += sub * d.velocity[1];
                 let mut alpha = 0.0;
                 if R::ON {
                     let fluid_inertia = 0.5 * fluid_mass * d.radius * d.radius;
@@ -185,6 +182,17 @@ impl<R: Switch, K: Switch, G: Switch> Particles<R, K, G> {
                     d.angle += sub * d.omega;
                 }
                 self.previous_acceleration[i] = [a[0], a[1], alpha];
+            }
+            // The squeeze resistance is stiff (unbounded as a gap closes): implicit, on the
+            // velocities of the kick, before the drift.
+            if K::ON
+                && let Some(lub) = self.lubrication
+            {
+                lub.damp(&mut self.disks, &masses, &self.walls, sub);
+            }
+            for d in &mut self.disks {
+                d.center[0] += sub * d.velocity[0];
+                d.center[1] += sub * d.velocity[1];
             }
             self.time += sub;
             if K::ON {

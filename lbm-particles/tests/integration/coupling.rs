@@ -214,3 +214,94 @@ fn a_seal_covers_the_cells_of_a_closing_gap_only() {
     assert!(!sealed.is_solid(10, 0) && !sealed.is_solid(30, 0));
     assert!(sealed.covered_cells(0) > open.covered_cells(0));
 }
+
+/// Spin of a disk held at the centre of a plane Couette flow (walls at -U and +U, shear rate
+/// G = 2U/H) and free to rotate under its hydrodynamic torque, after `steps` steps.
+fn spin_in_couette(surface: SurfaceRule, steps: usize) -> (f64, f64) {
+    let (n, u_wall, radius) = (80, 0.01, 8.0);
+    let shear = 2.0 * u_wall / n as f64;
+    let mut disk = Disk::at_rest([40.0, 40.0], radius, 2.0);
+    let sides = DomainSides::periodic()
+        .with_wall(lbm_boundaries::Face::YMin, [-u_wall, 0.0, 0.0])
+        .with_wall(lbm_boundaries::Face::YMax, [u_wall, 0.0, 0.0]);
+    let coupled = WithDisks {
+        sides,
+        disks: DiskCoupling::new(n, n, vec![disk]).with_surface(surface),
+    };
+    let mut sim =
+        Simulation::<D2Q9, f64, _>::new(Grid::new_2d(n, n).unwrap(), Bgk::new(0.8).unwrap())
+            .with_halo(coupled);
+    sim.populations_mut().fill_equilibrium(|_, y, _| {
+        (
+            1.0,
+            [u_wall * (2.0 * (y as f64 + 0.5) / n as f64 - 1.0), 0.0, 0.0],
+        )
+    });
+    for _ in 0..steps {
+        sim.step();
+        disk.omega += sim.halo().disks.mean_torques()[0] / disk.inertia();
+        sim.halo_mut().disks.set_disks(&[disk]);
+    }
+    (disk.omega, shear)
+}
+
+/// A neutrally placed disk free to rotate in simple shear turns clockwise at half the shear rate,
+/// omega = -G/2 (Stokes flow, Jeffery 1922 for the circular cylinder; the Reynolds number here,
+/// G a^2 / nu = 0.16, lowers it by well under 1%, Ding & Aidun 2000, J. Fluid Mech. 423:317).
+/// Within 5% with a = H/10 (the walls' confinement) for both surface rules: the sign and size of
+/// the torque the momentum exchange gives a spinning disk.
+#[test]
+fn a_disk_free_to_spin_in_shear_turns_at_half_the_shear_rate() {
+    for surface in [SurfaceRule::Halfway, SurfaceRule::Interpolated] {
+        let (omega, shear) = spin_in_couette(surface, 6000);
+        let ratio = omega / (-0.5 * shear);
+        println!(
+            "{surface:?}: omega = {omega:.4e}, -G/2 = {:.4e}, ratio {ratio:.4}",
+            -0.5 * shear
+        );
+        assert!((ratio - 1.0).abs() < 0.05, "{surface:?}: ratio {ratio}");
+    }
+}
+
+/// Hydrodynamic force on a disk resting on the bed of a closed box of fluid at rest and uniform
+/// density `rho` (no gravity), after `steps` steps.
+fn resting_on_the_bed(surface: SurfaceRule, seal: f64, rho: f64, steps: usize) -> [f64; 2] {
+    let (nx, ny, radius) = (60, 30, 6.0);
+    // Touching the bed (the halfway wall at y = 0).
+    let disk = Disk::at_rest([30.3, radius], radius, 2.0);
+    let coupled = WithDisks {
+        sides: DomainSides::closed_box(),
+        disks: DiskCoupling::new(nx, ny, vec![disk])
+            .with_surface(surface)
+            .with_seal(seal),
+    };
+    let mut sim =
+        Simulation::<D2Q9, f64, _>::new(Grid::new_2d(nx, ny).unwrap(), Bgk::new(0.8).unwrap())
+            .with_halo(coupled);
+    sim.populations_mut()
+        .fill_equilibrium(|_, _, _| (rho, [0.0, 0.0, 0.0]));
+    for _ in 0..steps {
+        sim.step();
+    }
+    sim.halo().disks.mean_forces()[0]
+}
+
+/// Fluid at rest pushes no net force on a disk resting on the bed: only pressure differences act.
+/// Without the gauge, the lattice's absolute pressure rho c_s^2 over the cells of the contact
+/// presses the disk down with about (contact width) rho / 3 (here 1 to 3 lattice units, thousands of
+/// times a sand disk's buoyant weight at the default scene's scale).
+#[test]
+fn fluid_at_rest_presses_no_disk_onto_the_bed() {
+    for surface in [SurfaceRule::Halfway, SurfaceRule::Interpolated] {
+        for seal in [0.0, 1.0] {
+            for rho in [1.0, 1.03] {
+                let f = resting_on_the_bed(surface, seal, rho, 20);
+                println!("{surface:?}, seal {seal}, rho {rho}: force {f:?}");
+                assert!(
+                    f[0].abs() < 1e-12 && f[1].abs() < 1e-12,
+                    "{surface:?}, seal {seal}, rho {rho}: {f:?}"
+                );
+            }
+        }
+    }
+}
