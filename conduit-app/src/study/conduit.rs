@@ -2,6 +2,7 @@
 //! trajectory compared with the finest grid's.
 
 use anyhow::{Result, ensure};
+use serde::Serialize;
 
 use super::Row;
 use crate::dispatch::OperatorArg;
@@ -88,13 +89,204 @@ pub fn fitted_order(points: &[(usize, f64)], finest: usize) -> f64 {
     best.1
 }
 
+/// One disk of one model between two consecutive grids: the two measures of the paper's case's
+/// acceptance (issue 18). Before the first contact the paths are deterministic and should
+/// converge; after it the flow's sensitivity takes over, so the mean streamwise speed over the
+/// second half of the run is compared instead.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Convergence {
+    /// Operator of the series.
+    pub operator: String,
+    /// Force model.
+    pub model: String,
+    /// Disk index.
+    pub particle: usize,
+    /// The coarser grid's cells across.
+    pub coarse: usize,
+    /// The finer grid's cells across.
+    pub fine: usize,
+    /// Time (s) until which the paths are compared: the earlier first contact (of either grid)
+    /// after the release, or the end of the run.
+    pub until_s: f64,
+    /// Mean distance (m) between the two paths from the release to `until_s`.
+    pub mean_distance_to_contact_m: f64,
+    /// Mean streamwise speed (m/s) over the second half of the run, coarse grid.
+    pub coarse_speed_m_s: f64,
+    /// The same, fine grid.
+    pub fine_speed_m_s: f64,
+    /// |fine - coarse| / |fine|.
+    pub speed_change: f64,
+}
+
+/// Header of `convergence.csv`.
+pub const CONVERGENCE_HEADER: &str = "operator,model,particle,coarse,fine,until_s,mean_distance_to_contact_m,coarse_speed_m_s,fine_speed_m_s,speed_change";
+
+/// Time of the first contact of `particle` of `model` at or after `from` (None: none).
+fn first_contact(o: &Outcome, model: usize, particle: usize, from: f64) -> Option<f64> {
+    o.collisions
+        .iter()
+        .filter(|c| c.model == model && c.time >= from)
+        .filter(|c| c.particle == particle || c.other.parse::<usize>() == Ok(particle))
+        .map(|c| c.time)
+        .reduce(f64::min)
+}
+
+/// Mean streamwise speed of `particle` of `model` between the first sample at or after `from`
+/// and the last sample (NaN with fewer than two).
+fn mean_speed(o: &Outcome, model: usize, particle: usize, from: f64) -> f64 {
+    let path: Vec<_> = o
+        .samples
+        .iter()
+        .filter(|s| s.model == model && s.particle == particle && s.time >= from)
+        .collect();
+    match (path.first(), path.last()) {
+        (Some(a), Some(b)) if b.time > a.time => {
+            (b.position[0] - a.position[0]) / (b.time - a.time)
+        }
+        _ => f64::NAN,
+    }
+}
+
+/// The convergence measures of each model and disk between consecutive grids of `runs` (sorted
+/// by cells across; all healthy), for a scene released at `release` and run to `duration`.
+pub fn convergence(
+    operator: &str,
+    runs: &[(usize, &Outcome)],
+    release: f64,
+    duration: f64,
+) -> Vec<Convergence> {
+    let mut out = Vec::new();
+    for pair in runs.windows(2) {
+        let ((nc, c), (nf, f)) = (pair[0], pair[1]);
+        for (model, name) in c.models.iter().enumerate() {
+            let particles = c
+                .samples
+                .iter()
+                .filter(|s| s.model == model)
+                .map(|s| s.particle + 1)
+                .max()
+                .unwrap_or(0);
+            for particle in 0..particles {
+                let until = [
+                    first_contact(c, model, particle, release),
+                    first_contact(f, model, particle, release),
+                ]
+                .into_iter()
+                .flatten()
+                .fold(duration, f64::min);
+                let (mut sum, mut count) = (0.0, 0usize);
+                for s in c.samples.iter().filter(|s| {
+                    s.model == model
+                        && s.particle == particle
+                        && s.time >= release
+                        && s.time <= until
+                }) {
+                    if let Some(p) = position_at(f, model, particle, s.time) {
+                        sum += ((p[0] - s.position[0]).powi(2) + (p[1] - s.position[1]).powi(2))
+                            .sqrt();
+                        count += 1;
+                    }
+                }
+                let half = 0.5 * duration;
+                let (vc, vf) = (
+                    mean_speed(c, model, particle, half),
+                    mean_speed(f, model, particle, half),
+                );
+                out.push(Convergence {
+                    operator: operator.into(),
+                    model: name.clone(),
+                    particle,
+                    coarse: nc,
+                    fine: nf,
+                    until_s: until,
+                    mean_distance_to_contact_m: if count > 0 {
+                        sum / count as f64
+                    } else {
+                        f64::NAN
+                    },
+                    coarse_speed_m_s: vc,
+                    fine_speed_m_s: vf,
+                    speed_change: (vf - vc).abs() / vf.abs(),
+                });
+            }
+        }
+    }
+    out
+}
+
+/// Writes `rows` as `convergence.csv`.
+pub fn write_convergence(path: &std::path::Path, rows: &[Convergence]) -> Result<()> {
+    use std::fmt::Write as _;
+    let mut text = String::from(CONVERGENCE_HEADER);
+    text.push('\n');
+    for r in rows {
+        let _ = writeln!(
+            text,
+            "{},{},{},{},{},{:.6},{:.6e},{:.6e},{:.6e},{:.6e}",
+            r.operator,
+            r.model,
+            r.particle,
+            r.coarse,
+            r.fine,
+            r.until_s,
+            r.mean_distance_to_contact_m,
+            r.coarse_speed_m_s,
+            r.fine_speed_m_s,
+            r.speed_change
+        );
+    }
+    std::fs::write(path, text).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))
+}
+
+/// Markdown lines: for each model and disk, the mean distance to first contact between each pair
+/// of consecutive grids and its ratio to the coarser pair's (under 1/2: converging), and the change
+/// of the second-half speed between the two finest grids (issue 18 asks for under 5%).
+pub fn convergence_markdown(rows: &[Convergence]) -> String {
+    use std::fmt::Write as _;
+    let mut text = String::from(
+        "\n| operator | model | disk | grids | mean distance to first contact (m) | ratio to the coarser pair | second-half speed (m/s) | change |\n|---|---|---|---|---|---|---|---|\n",
+    );
+    for r in rows {
+        let coarser = rows.iter().find(|c| {
+            c.operator == r.operator
+                && c.model == r.model
+                && c.particle == r.particle
+                && c.fine == r.coarse
+        });
+        let ratio = coarser
+            .map(|c| {
+                format!(
+                    "{:.2}",
+                    r.mean_distance_to_contact_m / c.mean_distance_to_contact_m
+                )
+            })
+            .unwrap_or_else(|| "-".into());
+        let _ = writeln!(
+            text,
+            "| {} | {} | {} | {}-{} | {:.3e} | {} | {:.4} -> {:.4} | {:.1}% |",
+            r.operator,
+            r.model,
+            r.particle,
+            r.coarse,
+            r.fine,
+            r.mean_distance_to_contact_m,
+            ratio,
+            r.coarse_speed_m_s,
+            r.fine_speed_m_s,
+            100.0 * r.speed_change
+        );
+    }
+    text
+}
+
 /// Runs `base` with `cells_across` = each of `ns` (with `operator` if given) and compares each
-/// with the finest. Returns the rows (the finest has no error) and the largest distances (m).
+/// with the finest. Returns the rows (the finest has no error), the largest distances (m) and the
+/// convergence measures between consecutive grids (empty when a run stopped).
 pub fn run(
     base: &Scene,
     ns: &[usize],
     operator: Option<OperatorArg>,
-) -> Result<(Vec<Row>, Vec<f64>)> {
+) -> Result<(Vec<Row>, Vec<f64>, Vec<Convergence>)> {
     ensure!(
         !base.particles.disk.is_empty(),
         "study conduit: the scene has no disks, so there is no trajectory to converge"
@@ -154,7 +346,23 @@ pub fn run(
             stable,
         });
     }
-    Ok((rows, max_distances))
+    let mut sorted: Vec<(usize, &Outcome)> = runs.iter().map(|(n, r)| (*n, r.outcome())).collect();
+    sorted.sort_by_key(|(n, _)| *n);
+    let measures = if sorted.iter().all(|(_, o)| o.failure.is_none()) {
+        let name = runs
+            .first()
+            .map(|(_, r)| r.scene().lattice.operator.name())
+            .unwrap_or_default();
+        convergence(
+            name,
+            &sorted,
+            base.particles.release_time,
+            base.run.duration,
+        )
+    } else {
+        Vec::new()
+    };
+    Ok((rows, max_distances, measures))
 }
 
 #[cfg(test)]
@@ -208,6 +416,52 @@ mod tests {
         assert!(fitted_order(&pts[..1], finest).is_nan());
         // Differences that barely shrink fit no order.
         assert!(fitted_order(&[(30, 1.0), (42, 0.99)], finest).is_nan());
+    }
+
+    #[test]
+    fn convergence_compares_paths_until_the_first_contact_and_speeds_over_the_second_half() {
+        // Coarse: x = 0.01 + 0.5 t; fine: x = 0.5 t, so 0.01 apart until the contact at t = 0.4;
+        // then the coarse disk keeps 0.5 m/s and the fine one slows to 0.4 m/s.
+        let times: Vec<f64> = (0..=20).map(|k| k as f64 * 0.05).collect();
+        let coarse = outcome(
+            &times
+                .iter()
+                .map(|&t| (t, 0.01 + 0.5 * t))
+                .collect::<Vec<_>>(),
+        );
+        let mut fine = outcome(
+            &times
+                .iter()
+                .map(|&t| {
+                    (
+                        t,
+                        if t <= 0.5 {
+                            0.5 * t
+                        } else {
+                            0.25 + 0.4 * (t - 0.5)
+                        },
+                    )
+                })
+                .collect::<Vec<_>>(),
+        );
+        fine.collisions.push(crate::run::Contact {
+            model: 0,
+            time: 0.4,
+            kind: "particle-wall".into(),
+            particle: 0,
+            other: "bed".into(),
+            point: [0.2, 0.0],
+            normal_impulse: 1.0,
+        });
+        let rows = convergence("kbc", &[(50, &coarse), (100, &fine)], 0.1, 1.0);
+        assert_eq!(rows.len(), 1);
+        let r = &rows[0];
+        assert_eq!((r.coarse, r.fine, r.particle), (50, 100, 0));
+        assert!((r.until_s - 0.4).abs() < 1e-12, "{r:?}");
+        assert!((r.mean_distance_to_contact_m - 0.01).abs() < 1e-12, "{r:?}");
+        assert!((r.coarse_speed_m_s - 0.5).abs() < 1e-12, "{r:?}");
+        assert!((r.fine_speed_m_s - 0.4).abs() < 1e-12, "{r:?}");
+        assert!((r.speed_change - 0.25).abs() < 1e-12, "{r:?}");
     }
 
     #[test]

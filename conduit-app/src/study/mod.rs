@@ -303,6 +303,7 @@ pub fn execute(a: &StudyArgs, json: bool) -> Result<Report> {
     } else {
         a.n.clone()
     };
+    let mut convergence = Vec::new();
     let mut rows = match a.case {
         StudyCase::Conduit => {
             if a.precision.contains(&PrecisionArg::F32) {
@@ -319,7 +320,9 @@ pub fn execute(a: &StudyArgs, json: bool) -> Result<Report> {
             };
             let mut rows = Vec::new();
             for op in operators {
-                rows.extend(conduit::run(&base, &ns, op)?.0);
+                let (r, _, measures) = conduit::run(&base, &ns, op)?;
+                rows.extend(r);
+                convergence.extend(measures);
             }
             rows
         }
@@ -372,9 +375,15 @@ pub fn execute(a: &StudyArgs, json: bool) -> Result<Report> {
             f.floor_error = None;
         }
     }
-    let text = markdown(&title, &rows, &fits);
+    let mut text = markdown(&title, &rows, &fits);
+    if a.case == StudyCase::Conduit {
+        text.push_str(&conduit::convergence_markdown(&convergence));
+    }
     print_markdown(&text, json);
     write_outputs(&out, &title, &rows)?;
+    if a.case == StudyCase::Conduit {
+        conduit::write_convergence(&out.join("convergence.csv"), &convergence)?;
+    }
     let mut report = crate::validate::blank_report(
         &format!("study-{}", a.case.name()),
         "",
@@ -415,6 +424,7 @@ pub fn execute(a: &StudyArgs, json: bool) -> Result<Report> {
         }
     }
     report.details = serde_json::json!({
+        "convergence": convergence,
         "rows": rows,
         "series": fits,
         "pareto": pareto(&rows),
