@@ -141,7 +141,7 @@ pub enum OutletRule {
     ZeroGradient,
     /// Anti-bounce-back constant pressure (rho = 1), the do-nothing condition nu du/dn - p n = 0
     /// of Heywood, Rannacher & Turek (1996) with the pressure level fixed; at the default
-    /// scene's tau = 0.5005 it diverges at the outlet after 0.7 s.
+    /// scene's former tau = 0.5005 (lattice_velocity 0.05) it diverged at the outlet after 0.7 s.
     Pressure,
 }
 

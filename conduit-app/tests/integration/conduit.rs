@@ -36,7 +36,7 @@ fn scene_file(name: &str, text: &str) -> (PathBuf, String) {
 }
 
 /// The summary of a run of the default scene's grid and duration that must have run to its end
-/// (3600 steps), healthy, with every disk inside the conduit.
+/// (7200 steps), healthy, with every disk inside the conduit.
 fn completed_default_scene(out: &Output) -> serde_json::Value {
     assert!(
         out.status.success(),
@@ -45,7 +45,7 @@ fn completed_default_scene(out: &Output) -> serde_json::Value {
     );
     let s = json_of(out)["details"].clone();
     assert_eq!(s["stable"], true);
-    assert_eq!(s["steps"], 3600);
+    assert_eq!(s["steps"], 7200);
     assert_eq!(s["inside_conduit"], true);
     s
 }
@@ -100,7 +100,7 @@ fn dry_run_prints_the_derived_lattice_and_writes_nothing() {
     );
     let text = String::from_utf8_lossy(&out.stdout);
     for key in [
-        "tau 0.5005",
+        "tau 0.50025",
         "Mach",
         "Re 15000",
         "cells per radius",
@@ -390,7 +390,7 @@ fn default_scene_with_bgk_is_stopped_by_the_health_monitor() {
     );
 }
 
-/// The default scene (the paper's case, tau = 0.5005) runs to its end with the KBC operator, both
+/// The default scene (the paper's case, tau = 0.50025) runs to its end with the KBC operator, both
 /// force models, every disk inside the conduit, and the two models' trajectories compared.
 #[test]
 fn the_default_scene_completes_with_kbc() {
@@ -403,11 +403,33 @@ fn the_default_scene_completes_with_kbc() {
         out_dir.to_str().unwrap(),
         "--quiet",
     ]);
+    let report = json_of(&out);
+    assert_eq!(report["passed"], true, "{}", report["error"]);
     let s = completed_default_scene(&out);
     let per_particle = s["trajectory_difference"]["per_particle"]
         .as_array()
         .unwrap();
     assert_eq!(per_particle.len(), 6);
+    // Contacts at the physical surface: every bed contact point within half a cell (dx = 1 mm)
+    // of the bed, and the layout makes disks touch each other in both models.
+    let collisions = std::fs::read_to_string(out_dir.join("collisions.csv")).unwrap();
+    let mut pair_contacts = std::collections::BTreeMap::new();
+    for line in collisions.lines().skip(1) {
+        let cols: Vec<&str> = line.split(',').collect();
+        if cols[2] == "particle-particle" {
+            *pair_contacts.entry(cols[0].to_string()).or_insert(0) += 1;
+        }
+        if cols[4] == "bed" {
+            let y: f64 = cols[6].parse().unwrap();
+            assert!(y.abs() < 0.5e-3, "bed contact above the bed: {line}");
+        }
+    }
+    for model in ["resolved", "explicit"] {
+        assert!(
+            pair_contacts.get(model).copied().unwrap_or(0) > 0,
+            "no particle-particle contact in the {model} model: {pair_contacts:?}"
+        );
+    }
     for p in per_particle {
         // Similar, not equal: within the conduit height (5 cm) of each other.
         let max = p["max_distance_m"].as_f64().unwrap();
@@ -423,14 +445,15 @@ fn the_default_scene_completes_with_kbc() {
     }
 }
 
-/// The default scene with the paper's operator, the alpha entropic one (Karlin et al. 2002): the
-/// run either stays inside every `[validity]` limit to its end or stops with the limit it passed
-/// named; a run past a limit never reports `passed`.
+/// The default scene with the paper's operator, the alpha entropic one (Karlin et al. 2002), over
+/// its first 0.25 s (the landings on the bed, where it used to leave the limits; the whole run
+/// takes two minutes): the run either stays inside every `[validity]` limit to its end or stops
+/// with the limit it passed named; a run past a limit never reports `passed`.
 #[test]
 fn the_default_scene_with_the_alpha_entropic_operator_stays_valid_or_says_why_not() {
     let (_, path) = scene_file(
         "default-entropic",
-        "[lattice]\noperator = \"entropic\"\nentropic_threshold = 1e-2\n[run]\nfield_interval = 0\n",
+        "[lattice]\noperator = \"entropic\"\nentropic_threshold = 1e-2\n[run]\nfield_interval = 0\nduration = 0.25\n",
     );
     let out = conduit(&["--json", "run", &path, "--quiet"]);
     let report = json_of(&out);
@@ -438,7 +461,7 @@ fn the_default_scene_with_the_alpha_entropic_operator_stays_valid_or_says_why_no
     let deviation = report["error"]["max_density_deviation"].as_f64().unwrap();
     let mach = report["error"]["max_mach"].as_f64().unwrap();
     if report["stable"] == true {
-        assert_eq!(s["steps"], 3600);
+        assert_eq!(s["steps"], 3000);
         assert!(deviation <= 0.05 && mach <= 0.3, "{}", report["error"]);
         for model in ["resolved", "explicit"] {
             assert!(s["alpha"][model]["solved"].as_u64().unwrap() > 0);
@@ -556,4 +579,25 @@ fn bench_scene_reports_a_health_failure() {
     for part in ["step", "cell", "finer grid"] {
         assert!(message.contains(part), "{message}");
     }
+}
+
+/// The scenes behind the README's validity table (`scripts/validity`) stay valid scene files.
+#[test]
+fn the_validity_scenes_set_up() {
+    let dir = format!("{}/../scripts/validity", env!("CARGO_MANIFEST_DIR"));
+    let mut count = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            let out = conduit(&["run", "--dry-run", path.to_str().unwrap()]);
+            assert!(
+                out.status.success(),
+                "{}: {}",
+                path.display(),
+                String::from_utf8_lossy(&out.stderr)
+            );
+            count += 1;
+        }
+    }
+    assert!(count >= 10, "{count} scenes in {dir}");
 }

@@ -331,14 +331,14 @@ fn sigint_two_seconds_into_the_default_run_keeps_the_samples_so_far() {
         serde_json::from_str(&std::fs::read_to_string(o.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["interrupted"], "SIGINT");
     let steps = summary["steps"].as_u64().unwrap();
-    assert!(steps > 0 && steps < 3600, "stopped early: {steps}");
-    // The samples so far: one per disk and model at step 0 and every 30 steps after.
+    assert!(steps > 0 && steps < 7200, "stopped early: {steps}");
+    // The samples so far: one per disk and model at step 0 and every 60 steps after.
     let rows = std::fs::read_to_string(o.join("trajectories.csv"))
         .unwrap()
         .lines()
         .count()
         - 1;
-    assert_eq!(rows as u64, 12 * (1 + steps / 30), "{steps} steps");
+    assert_eq!(rows as u64, 12 * (1 + steps / 60), "{steps} steps");
 }
 
 #[test]
