@@ -457,7 +457,8 @@ fn effects_report(a: &StudyArgs, out: &Path, json: bool) -> Result<Report> {
         );
     }
     let base = scene_of(a)?;
-    let rows = effects::run(&base, a.quick.then_some(0.05))?;
+    // Quick: 0.02 s past the release, so that every phase runs.
+    let rows = effects::run(&base, a.quick.then_some(base.particles.release_time + 0.02))?;
     let text = effects::markdown(&rows);
     print_markdown(&text, json);
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;

@@ -523,7 +523,7 @@ fn a_run_past_a_validity_limit_stops_and_never_passes() {
 fn bench_scene_pairs_the_scene_with_the_bare_kernel() {
     let path = scene_path("small_viscous.toml");
     let out = conduit(&[
-        "--json", "bench", "--scene", &path, "--rounds", "5", "--steps", "100",
+        "--json", "bench", "--scene", &path, "--rounds", "5", "--steps", "200",
     ]);
     assert!(
         out.status.success(),
@@ -570,7 +570,7 @@ fn bench_scene_pairs_the_scene_with_the_bare_kernel() {
 fn bench_scene_reports_a_health_failure() {
     let (_, path) = scene_file("bench-bgk", "[lattice]\noperator = \"bgk\"\n");
     let out = conduit(&[
-        "--json", "bench", "--scene", &path, "--rounds", "5", "--steps", "100",
+        "--json", "bench", "--scene", &path, "--rounds", "5", "--steps", "200",
     ]);
     assert_eq!(out.status.code(), Some(1));
     let v = json_of(&out);

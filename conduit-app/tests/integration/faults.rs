@@ -277,6 +277,7 @@ fn a_diverging_explicit_model_stops_the_run_naming_model_and_disk() {
     let mut v: toml::Value = toml::from_str(conduit_app::scene::DEFAULT_SCENE).unwrap();
     v["fluid"]["viscosity"] = toml::Value::Float(1.0);
     v["run"]["duration"] = toml::Value::Float(0.02);
+    v["particles"]["release_time"] = toml::Value::Float(0.0);
     let scene = write_scene(&dir, &toml::to_string(&v).unwrap());
     let out = conduit(&["--json", "run", &scene, "--quiet"]);
     let t = text(&out);

@@ -116,6 +116,19 @@ fn conduit_study_measures_the_distance_from_the_finest_grid() {
     let d = coarse["error"].as_f64().unwrap();
     // In 0.1 s the disks fall a few cells; two grids 10% apart cannot differ by a conduit height.
     assert!(d > 0.0 && d < 0.2, "distance {d} of the height");
+    // Between the two grids, each model's six disks: distance to first contact and speeds.
+    let measures = v["details"]["convergence"].as_array().unwrap();
+    assert_eq!(measures.len(), 12, "{measures:?}");
+    for m in measures {
+        assert_eq!(
+            (m["coarse"].as_u64(), m["fine"].as_u64()),
+            (Some(40), Some(44))
+        );
+        let distance = m["mean_distance_to_contact_m"].as_f64().unwrap();
+        assert!(distance >= 0.0 && distance < 0.01, "{m}");
+    }
+    let csv = std::fs::read_to_string(dir.join("convergence.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 13);
     let _ = std::fs::remove_dir_all(&dir);
 }
 
