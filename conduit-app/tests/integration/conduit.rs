@@ -480,7 +480,15 @@ fn the_default_scene_with_the_alpha_entropic_operator_stays_valid_or_says_why_no
 fn a_run_past_a_validity_limit_stops_and_never_passes() {
     let dir = tmp("validity");
     let out_dir = dir.join("out");
-    let scene = small_scene(&dir, "[validity]\nmax_density_deviation = 1e-6\n");
+    let text = std::fs::read_to_string(scene_path("small_viscous.toml"))
+        .unwrap()
+        .replace(
+            "max_density_deviation = 0.2",
+            "max_density_deviation = 1e-6",
+        );
+    let scene = dir.join("scene.toml");
+    std::fs::write(&scene, text).unwrap();
+    let scene = scene.to_string_lossy().into_owned();
     let out = run_into(&scene, &out_dir);
     assert_eq!(out.status.code(), Some(1));
     let report = json_of(&out);

@@ -278,6 +278,9 @@ fn a_diverging_explicit_model_stops_the_run_naming_model_and_disk() {
     v["fluid"]["viscosity"] = toml::Value::Float(1.0);
     v["run"]["duration"] = toml::Value::Float(0.02);
     v["particles"]["release_time"] = toml::Value::Float(0.0);
+    // The density limit would stop the resolved model first (0.19 at step 60): this test is about
+    // a non-finite disk state.
+    v["validity"]["max_density_deviation"] = toml::Value::Float(1.0);
     let scene = write_scene(&dir, &toml::to_string(&v).unwrap());
     let out = conduit(&["--json", "run", &scene, "--quiet"]);
     let t = text(&out);
@@ -363,6 +366,8 @@ fn a_killed_checkpointed_run_resumes_bit_for_bit() {
     let scene = small_scene(&dir, "");
     let mut v: toml::Value = toml::from_str(&std::fs::read_to_string(&scene).unwrap()).unwrap();
     v["run"]["duration"] = toml::Value::Float(3.6);
+    // Over 3.6 s the fixture's floating outlet level drifts past its own density limit.
+    v["validity"]["max_density_deviation"] = toml::Value::Float(1.0);
     let scene = write_scene(&dir, &toml::to_string(&v).unwrap());
     let cut = dir.join("cut");
     let c = cut.to_str().unwrap();
