@@ -125,7 +125,7 @@ fn conduit_study_measures_the_distance_from_the_finest_grid() {
             (Some(40), Some(44))
         );
         let distance = m["mean_distance_to_contact_m"].as_f64().unwrap();
-        assert!(distance >= 0.0 && distance < 0.01, "{m}");
+        assert!((0.0..0.01).contains(&distance), "{m}");
     }
     let csv = std::fs::read_to_string(dir.join("convergence.csv")).unwrap();
     assert_eq!(csv.lines().count(), 13);
