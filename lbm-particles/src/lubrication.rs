@@ -56,6 +56,19 @@ impl Lubrication {
             * singular.max(0.0)
     }
 
+    /// The unit normal from `a` to `b` and the pair's resistance at their gap (None: coincident
+    /// centres).
+    fn pair(&self, a: &Disk, b: &Disk) -> Option<([f64; 2], f64)> {
+        let d = [b.center[0] - a.center[0], b.center[1] - a.center[1]];
+        let dist = (d[0] * d[0] + d[1] * d[1]).sqrt();
+        if dist == 0.0 {
+            return None;
+        }
+        let effective = a.radius * b.radius / (a.radius + b.radius);
+        let k = self.resistance(effective, dist - a.radius - b.radius);
+        Some(([d[0] / dist, d[1] / dist], k))
+    }
+
     /// Takes the correction over a step `dt` implicitly on the velocities of `disks` (`masses`: the
     /// inertia each disk's translation carries, added mass included): for each pair and each
     /// disk-wall gap below the cut-off the relative normal velocity v becomes v / (1 + k dt / m*),
@@ -64,15 +77,10 @@ impl Lubrication {
     pub fn damp(&self, disks: &mut [Disk], masses: &[f64], walls: &[Wall], dt: f64) {
         assert_eq!(masses.len(), disks.len(), "one mass per disk");
         for (i, j) in near_pairs(disks, self.cutoff) {
-            let (a, b) = (&disks[i], &disks[j]);
-            let d = [b.center[0] - a.center[0], b.center[1] - a.center[1]];
-            let dist = (d[0] * d[0] + d[1] * d[1]).sqrt();
-            if dist == 0.0 {
+            let Some((n, k)) = self.pair(&disks[i], &disks[j]) else {
                 continue;
-            }
-            let n = [d[0] / dist, d[1] / dist];
-            let effective = a.radius * b.radius / (a.radius + b.radius);
-            let k = self.resistance(effective, dist - a.radius - b.radius);
+            };
+            let (a, b) = (&disks[i], &disks[j]);
             if k == 0.0 {
                 continue;
             }
@@ -105,17 +113,13 @@ impl Lubrication {
     /// below the cut-off, along the line of centres (the wall's normal).
     pub fn add_forces(&self, disks: &[Disk], walls: &[Wall], total: &mut [[f64; 2]]) {
         for (i, j) in near_pairs(disks, self.cutoff) {
-            let (a, b) = (&disks[i], &disks[j]);
-            let d = [b.center[0] - a.center[0], b.center[1] - a.center[1]];
-            let dist = (d[0] * d[0] + d[1] * d[1]).sqrt();
-            if dist == 0.0 {
+            let Some((n, resistance)) = self.pair(&disks[i], &disks[j]) else {
                 continue;
-            }
-            let n = [d[0] / dist, d[1] / dist];
+            };
+            let (a, b) = (&disks[i], &disks[j]);
             let closing =
                 -((b.velocity[0] - a.velocity[0]) * n[0] + (b.velocity[1] - a.velocity[1]) * n[1]);
-            let effective = a.radius * b.radius / (a.radius + b.radius);
-            let f = self.resistance(effective, dist - a.radius - b.radius) * closing;
+            let f = resistance * closing;
             for k in 0..2 {
                 total[i][k] -= f * n[k];
                 total[j][k] += f * n[k];
