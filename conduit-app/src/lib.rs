@@ -16,6 +16,7 @@
 //! ```
 
 pub mod bench;
+pub mod canvas;
 pub mod cli;
 pub mod dispatch;
 pub mod io;
@@ -26,3 +27,4 @@ pub mod run;
 pub mod scene;
 pub mod study;
 pub mod validate;
+pub mod vtk;

@@ -10,7 +10,7 @@ pub const MACH_WARN: f64 = 0.15;
 /// Relaxation time below which a warning is given (BGK becomes fragile close to 1/2).
 pub const TAU_WARN: f64 = 0.51;
 
-/// Conversion factors between physical (SI) and lattice units: dx [m], dt [s], rho0 [kg/m^3].
+/// Conversion factors between physical (SI) and lattice units: dx (m), dt (s), rho0 (kg/m^3).
 #[derive(Clone, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Units {
@@ -31,9 +31,9 @@ pub struct Units {
 }
 
 impl Units {
-    /// Units for a characteristic `length` [m] resolved by `cells` cells, a characteristic
-    /// `velocity` [m/s] represented by `lattice_velocity`, a kinematic `viscosity` [m^2/s] and a
-    /// `density` [kg/m^3]. Rejects tau <= 1/2 and Mach >= 0.3, naming the quantity.
+    /// Units for a characteristic `length` (m) resolved by `cells` cells, a characteristic
+    /// `velocity` (m/s) represented by `lattice_velocity`, a kinematic `viscosity` (m^2/s) and a
+    /// `density` (kg/m^3). Rejects tau <= 1/2 and Mach >= 0.3, naming the quantity.
     pub fn new(
         length: f64,
         cells: f64,
@@ -85,19 +85,19 @@ impl Units {
         })
     }
 
-    /// Physical velocity [m/s] -> lattice velocity.
+    /// Physical velocity (m/s) -> lattice velocity.
     pub fn velocity_to_lattice(&self, u: f64) -> f64 {
         u * self.dt / self.dx
     }
-    /// Lattice velocity -> physical velocity [m/s].
+    /// Lattice velocity -> physical velocity (m/s).
     pub fn velocity_to_physical(&self, u: f64) -> f64 {
         u * self.dx / self.dt
     }
-    /// Physical time [s] -> number of steps (rounded to nearest).
+    /// Physical time (s) -> number of steps (rounded to nearest).
     pub fn steps_for(&self, time: f64) -> u64 {
         (time / self.dt).round() as u64
     }
-    /// Physical viscosity [m^2/s] -> lattice viscosity.
+    /// Physical viscosity (m^2/s) -> lattice viscosity.
     pub fn viscosity_to_lattice(&self, nu: f64) -> f64 {
         nu * self.dt / (self.dx * self.dx)
     }

@@ -18,7 +18,7 @@
 //! u_theta = omega r^2 / s, e.g. Batchelor 1967, An Introduction to Fluid Dynamics, Sec. 4.5), with
 //! Omega_f half the fluid vorticity.
 //!
-//! Lift, added mass and rotation are compile-time switches ([`On`](crate::On)/[`Off`](crate::Off)):
+//! Lift, added mass and rotation are compile-time switches ([`On`]/[`Off`](crate::Off)):
 //! a switched-off term is not sampled or computed at all.
 
 use core::marker::PhantomData;

@@ -11,10 +11,11 @@ use super::{Run, checkpoint};
 pub const MANIFEST: &str = ".conduit-run";
 
 /// Files a run writes at the top of its folder (besides checkpoints and `fields/`).
-pub const OUTPUT_FILES: [&str; 5] = [
+pub const OUTPUT_FILES: [&str; 6] = [
     "summary.json",
     "trajectories.csv",
     "collisions.csv",
+    "forces.csv",
     "trajectories.png",
     MANIFEST,
 ];
@@ -30,7 +31,10 @@ pub fn outputs_in(out: &Path) -> Result<Vec<PathBuf>> {
     let fields = out.join("fields");
     if let Ok(entries) = std::fs::read_dir(&fields) {
         for e in entries.flatten() {
-            if e.path().extension().is_some_and(|x| x == "vti") {
+            if e.path()
+                .extension()
+                .is_some_and(|x| x == "vti" || x == "vtp" || x == "pvd")
+            {
                 found.push(e.path());
             }
         }
@@ -39,7 +43,7 @@ pub fn outputs_in(out: &Path) -> Result<Vec<PathBuf>> {
     Ok(found)
 }
 
-/// The step of a field file `<model>_<step>.vti`.
+/// The step of a field file `<model>_<step>.vti` or `<model>_disks_<step>.vtp`.
 fn field_step(path: &Path) -> Option<u64> {
     let stem = path.file_stem()?.to_str()?;
     stem.rsplit('_').next()?.parse().ok()
@@ -86,7 +90,7 @@ pub fn prepare(out: &Path, run: &Run, overwrite: bool, resumed_from: Option<&Pat
     } else if ours {
         let now = run.outcome().steps;
         for path in existing {
-            if path.extension().is_some_and(|x| x == "vti")
+            if path.extension().is_some_and(|x| x == "vti" || x == "vtp")
                 && field_step(&path).is_some_and(|s| s > now)
             {
                 let _ = std::fs::remove_file(&path);
@@ -115,6 +119,10 @@ mod tests {
         assert_eq!(
             field_step(Path::new("fields/resolved_00001200.vti")),
             Some(1200)
+        );
+        assert_eq!(
+            field_step(Path::new("fields/resolved_disks_00000300.vtp")),
+            Some(300)
         );
         assert_eq!(field_step(Path::new("fields/x.vti")), None);
     }

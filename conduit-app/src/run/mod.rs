@@ -585,6 +585,17 @@ impl Run {
             Some(out) => Some(output::CsvSink::create(out, &self.outcome)?),
             None => None,
         };
+        if let Some(out) = &options.out
+            && self.derived.field_every > 0
+        {
+            if self.outcome.steps == 0 {
+                // The initial state is frame 0 of the series.
+                self.write_fields(out)?;
+            } else {
+                // A resumed run lists only the frames up to its checkpoint.
+                self.write_collections(out)?;
+            }
+        }
         let progress = output::Progress::new(total, self.outcome.steps, options);
         let start = Instant::now();
         let stepping_before = self.outcome.wall_seconds;
@@ -685,22 +696,52 @@ impl Run {
         self.outcome.phases.output += seconds;
     }
 
-    /// Writes the fields of every model at the current step into `out/fields`.
+    /// Writes the fields and disks of every model at the current step into `out/fields`, and
+    /// the models' `.pvd` series.
     pub fn write_fields(&mut self, out: &Path) -> Result<()> {
         let dir = out.join("fields");
         std::fs::create_dir_all(&dir)
             .with_context(|| format!("cannot create {}", dir.display()))?;
         for (m, model) in self.models.iter().enumerate() {
-            let name = format!("{}_{:08}.vti", self.outcome.models[m], self.outcome.steps);
-            output::write_vti(
-                &dir.join(&name),
+            let disks = model.particles.as_ref().map_or(&[][..], |p| p.disks());
+            let names = output::write_frame(
+                &dir,
+                &self.outcome.models[m],
+                model.resolved,
+                self.outcome.steps,
                 model.fluid.as_ref(),
+                disks,
                 &self.scene,
                 &self.derived,
             )?;
-            self.outcome.fields.push(format!("fields/{name}"));
+            for name in names {
+                let path = format!("fields/{name}");
+                if !self.outcome.fields.contains(&path) {
+                    self.outcome.fields.push(path);
+                }
+            }
         }
-        Ok(())
+        self.write_collections(out)
+    }
+
+    /// Writes each model's `.pvd` series in `out/fields` from the frames written so far.
+    fn write_collections(&self, out: &Path) -> Result<()> {
+        if self.outcome.fields.is_empty() {
+            return Ok(());
+        }
+        let kept: Vec<String> = self
+            .outcome
+            .fields
+            .iter()
+            .filter(|f| out.join(f).exists())
+            .cloned()
+            .collect();
+        output::write_collections(
+            &out.join("fields"),
+            &self.outcome.models,
+            &kept,
+            self.derived.dt,
+        )
     }
 }
 

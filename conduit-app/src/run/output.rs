@@ -1,11 +1,13 @@
-//! Outputs of a conduit run: trajectories and collisions (CSV), fields (VTK image data, .vti),
-//! the summary (JSON), and the progress display.
+//! Outputs of a conduit run: trajectories, forces and collisions (CSV), fields and disks (VTK
+//! image and poly data in one `.pvd` series per model), the summary (JSON), and the progress
+//! display.
 
 use std::io::{BufWriter, IsTerminal, Write};
 use std::path::Path;
 
 use anyhow::{Context, Result};
 use lbm_entropic::EntropicStats;
+use lbm_particles::Disk;
 use serde::{Deserialize, Serialize};
 
 use super::fluid::FluidSide;
@@ -127,8 +129,10 @@ fn create(path: &Path) -> Result<BufWriter<std::fs::File>> {
 pub const TRAJECTORIES_HEADER: &str =
     "model,particle,step,time_s,x_m,y_m,vx_m_s,vy_m_s,omega_rad_s";
 /// Header of `collisions.csv`.
-pub const COLLISIONS_HEADER: &str =
-    "model,time_s,kind,particle,other,x_m,y_m,normal_impulse_n_s_per_m";
+/// `other` names the partner as before (a disk's index or a wall's name); `partner_kind`
+/// (`particle` or `wall`), `other_particle` (the disk's index, empty for a wall) and `wall`
+/// (the wall's name, empty for a disk) give it one type per column.
+pub const COLLISIONS_HEADER: &str = "model,time_s,kind,particle,other,x_m,y_m,normal_impulse_n_s_per_m,partner_kind,other_particle,wall";
 
 /// Header of `forces.csv`: the hydrodynamic force and torque, the explicit model's terms (empty
 /// for the resolved model), and the buoyant weight, per unit depth.
@@ -179,9 +183,15 @@ fn write_sample(w: &mut impl Write, outcome: &Outcome, s: &super::Sample) -> std
 }
 
 fn write_contact(w: &mut impl Write, outcome: &Outcome, c: &super::Contact) -> std::io::Result<()> {
+    let pair = c.kind == "particle-particle";
+    let (partner, other_particle, wall) = if pair {
+        ("particle", c.other.as_str(), "")
+    } else {
+        ("wall", "", c.other.as_str())
+    };
     writeln!(
         w,
-        "{},{:e},{},{},{},{:e},{:e},{:e}",
+        "{},{:e},{},{},{},{:e},{:e},{:e},{partner},{other_particle},{wall}",
         outcome.models[c.model],
         c.time,
         c.kind,
@@ -204,7 +214,7 @@ pub fn write_trajectories(path: &Path, outcome: &Outcome) -> Result<()> {
     Ok(())
 }
 
-/// `collisions.csv`: `model,time_s,kind,particle,other,x_m,y_m,normal_impulse_n_s_per_m`.
+/// `collisions.csv`: see [`COLLISIONS_HEADER`].
 pub fn write_collisions(path: &Path, outcome: &Outcome) -> Result<()> {
     let mut w = create(path)?;
     writeln!(w, "{COLLISIONS_HEADER}")?;
@@ -289,68 +299,186 @@ impl CsvSink {
     }
 }
 
-/// Density (kg/m^3), velocity (m/s) and disk coverage of every cell as VTK image data (ASCII),
-/// points at the cell centres.
-pub fn write_vti(
-    path: &Path,
+/// The disk covering node (x, y) (its centre at x + 1/2, y + 1/2, lattice units): the one whose
+/// surface is farthest outside the node, if any reaches it.
+fn covering_disk(disks: &[Disk], x: usize, y: usize) -> Option<usize> {
+    let p = [x as f64 + 0.5, y as f64 + 0.5];
+    disks
+        .iter()
+        .enumerate()
+        .map(|(k, d)| (k, d.radius - (p[0] - d.center[0]).hypot(p[1] - d.center[1])))
+        .filter(|&(_, inside)| inside >= 0.0)
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(k, _)| k)
+}
+
+/// Writes one frame of a model's fields and disks into `dir`: `<model>_<step>.vti` (image data,
+/// points at the cell centres: `density` kg/m^3, `pressure` Pa relative to the reference density,
+/// `velocity` m/s, `vorticity` 1/s, `solid`: 0 in fluid, disk id + 1 inside a disk) and
+/// `<model>_disks_<step>.vtp` (each disk a polygon with its `id`, `radius` m, `centre` m,
+/// `velocity` m/s and `angular_velocity` rad/s). In the resolved model the cells inside a disk
+/// carry its rigid-body velocity (also at step 0, before the coupling first covers them); the
+/// explicit model's fluid does not see its disks, so its cells keep their fluid velocity and
+/// `solid` only marks the disk outlines. Returns the two file names.
+pub fn write_frame(
+    dir: &Path,
+    model: &str,
+    resolved: bool,
+    step: u64,
     fluid: &dyn FluidSide,
+    disks: &[Disk],
     scene: &Scene,
     derived: &Derived,
-) -> Result<()> {
+) -> Result<[String; 2]> {
     let (nx, ny) = fluid.size();
     let (dx, dt) = (derived.dx, derived.dt);
     let rho0 = scene.fluid.density;
-    let mut w = create(path)?;
-    writeln!(w, "<?xml version=\"1.0\"?>")?;
-    writeln!(
-        w,
-        "<VTKFile type=\"ImageData\" version=\"1.0\" byte_order=\"LittleEndian\">"
-    )?;
-    writeln!(
-        w,
-        "<ImageData WholeExtent=\"0 {} 0 {} 0 0\" Origin=\"{:e} {:e} 0\" Spacing=\"{dx:e} {dx:e} {dx:e}\">",
-        nx - 1,
-        ny - 1,
-        0.5 * dx,
-        0.5 * dx
-    )?;
-    writeln!(w, "<Piece Extent=\"0 {} 0 {} 0 0\">", nx - 1, ny - 1)?;
-    writeln!(w, "<PointData Scalars=\"density\" Vectors=\"velocity\">")?;
-    let mut cells = Vec::with_capacity(nx * ny);
+    let speed = dx / dt;
+    // p = c_s^2 (rho - rho0), with c_s^2 = 1/3 in lattice units.
+    let pressure_scale = rho0 * speed * speed / 3.0;
+    let mut density = Vec::with_capacity(nx * ny);
+    let mut pressure = Vec::with_capacity(nx * ny);
+    let mut solid = Vec::with_capacity(nx * ny);
+    // Lattice velocity of every node (the rigid-body motion in covered cells), for the
+    // vorticity's differences.
+    let mut u = Vec::with_capacity(nx * ny);
     for y in 0..ny {
         for x in 0..nx {
-            cells.push((fluid.macroscopic(x, y), fluid.is_solid(x, y)));
+            let disk = covering_disk(disks, x, y);
+            let covered = fluid.is_solid(x, y);
+            solid.push(disk.map_or(0, |k| k as i32 + 1));
+            match (resolved, disk) {
+                (true, Some(k)) => {
+                    let d = &disks[k];
+                    let r = [x as f64 + 0.5 - d.center[0], y as f64 + 0.5 - d.center[1]];
+                    u.push([
+                        d.velocity[0] - d.omega * r[1],
+                        d.velocity[1] + d.omega * r[0],
+                    ]);
+                    density.push(rho0 as f32);
+                    pressure.push(0.0f32);
+                }
+                _ => {
+                    let (rho, v) = if covered {
+                        (1.0, [0.0; 2])
+                    } else {
+                        fluid.macroscopic(x, y)
+                    };
+                    u.push(v);
+                    density.push((rho * rho0) as f32);
+                    pressure.push(((rho - 1.0) * pressure_scale) as f32);
+                }
+            }
         }
     }
-    writeln!(
-        w,
-        "<DataArray type=\"Float64\" Name=\"density\" format=\"ascii\">"
-    )?;
-    for ((rho, _), solid) in &cells {
-        let v = if *solid { rho0 } else { rho * rho0 };
-        write!(w, "{v:.9e} ")?;
+    let at = |x: usize, y: usize| u[y * nx + x];
+    // Central differences inside, one-sided at the edges; per cell, then per second.
+    let derivative = |i: usize, n: usize, f: &dyn Fn(usize) -> f64| -> f64 {
+        if n < 2 {
+            0.0
+        } else if i == 0 {
+            f(1) - f(0)
+        } else if i == n - 1 {
+            f(n - 1) - f(n - 2)
+        } else {
+            0.5 * (f(i + 1) - f(i - 1))
+        }
+    };
+    let mut velocity = Vec::with_capacity(3 * nx * ny);
+    let mut vorticity = Vec::with_capacity(nx * ny);
+    for y in 0..ny {
+        for x in 0..nx {
+            let v = at(x, y);
+            velocity.extend([(v[0] * speed) as f32, (v[1] * speed) as f32, 0.0]);
+            let dv_dx = derivative(x, nx, &|i| at(i, y)[1]);
+            let du_dy = derivative(y, ny, &|j| at(x, j)[0]);
+            vorticity.push(((dv_dx - du_dy) / dt) as f32);
+        }
     }
-    writeln!(w, "\n</DataArray>")?;
-    writeln!(
-        w,
-        "<DataArray type=\"Float64\" Name=\"velocity\" NumberOfComponents=\"3\" format=\"ascii\">"
-    )?;
-    let scale = dx / dt;
-    for ((_, u), solid) in &cells {
-        let u = if *solid { [0.0; 2] } else { *u };
-        write!(w, "{:.9e} {:.9e} 0 ", u[0] * scale, u[1] * scale)?;
+    let time = step as f64 * dt;
+    let mut arrays = crate::vtk::Appended::default();
+    let ids = [
+        arrays.f32("density", 1, &density),
+        arrays.f32("pressure", 1, &pressure),
+        arrays.f32("velocity", 3, &velocity),
+        arrays.f32("vorticity", 1, &vorticity),
+        arrays.i32("solid", &solid),
+    ];
+    let field = format!("{model}_{step:08}.vti");
+    let image = crate::vtk::Image {
+        size: (nx, ny),
+        origin: [0.5 * dx, 0.5 * dx],
+        spacing: dx,
+    };
+    crate::vtk::write_image(&dir.join(&field), &image, time, &arrays, &ids)?;
+
+    // Each disk as a 64-sided polygon, so that it shows without a glyph filter.
+    const SIDES: usize = 64;
+    let mut polygons = crate::vtk::Polygons {
+        points: Vec::with_capacity(SIDES * disks.len()),
+        sides: vec![SIDES; disks.len()],
+    };
+    for d in disks {
+        for i in 0..SIDES {
+            let a = std::f64::consts::TAU * i as f64 / SIDES as f64;
+            polygons.points.push([
+                (d.center[0] + d.radius * a.cos()) * dx,
+                (d.center[1] + d.radius * a.sin()) * dx,
+                0.0,
+            ]);
+        }
     }
-    writeln!(w, "\n</DataArray>")?;
-    writeln!(
-        w,
-        "<DataArray type=\"UInt8\" Name=\"solid\" format=\"ascii\">"
-    )?;
-    for (_, solid) in &cells {
-        write!(w, "{} ", u8::from(*solid))?;
+    let mut cells = crate::vtk::Appended::default();
+    let id: Vec<i32> = (0..disks.len() as i32).collect();
+    let radius: Vec<f64> = disks.iter().map(|d| d.radius * dx).collect();
+    let centre: Vec<f64> = disks
+        .iter()
+        .flat_map(|d| [d.center[0] * dx, d.center[1] * dx, 0.0])
+        .collect();
+    let disk_velocity: Vec<f64> = disks
+        .iter()
+        .flat_map(|d| [d.velocity[0] * speed, d.velocity[1] * speed, 0.0])
+        .collect();
+    let omega: Vec<f64> = disks.iter().map(|d| d.omega / dt).collect();
+    let cell_ids = [
+        cells.i32("id", &id),
+        cells.f64("radius", 1, &radius),
+        cells.f64("centre", 3, &centre),
+        cells.f64("velocity", 3, &disk_velocity),
+        cells.f64("angular_velocity", 1, &omega),
+    ];
+    let shapes = format!("{model}_disks_{step:08}.vtp");
+    crate::vtk::write_polygons(&dir.join(&shapes), &polygons, time, cells, &cell_ids)?;
+    Ok([field, shapes])
+}
+
+/// Writes `<model>.pvd` into `dir` for each model: every frame listed in `fields` (paths
+/// `fields/<model>_<step>.vti` and `fields/<model>_disks_<step>.vtp`) at its physical time, the
+/// field as part 0 and the disks as part 1, so ParaView opens one time series per model.
+pub fn write_collections(dir: &Path, models: &[String], fields: &[String], dt: f64) -> Result<()> {
+    for model in models {
+        let prefix = format!("{model}_");
+        let mut entries: Vec<crate::vtk::Entry> = fields
+            .iter()
+            .filter_map(|f| {
+                let name = Path::new(f).file_name()?.to_str()?;
+                let stem = name.strip_prefix(&prefix)?;
+                let (part, step) = match stem.strip_prefix("disks_") {
+                    Some(rest) => (1, rest.strip_suffix(".vtp")?),
+                    None => (0, stem.strip_suffix(".vti")?),
+                };
+                let step: u64 = step.parse().ok()?;
+                Some(crate::vtk::Entry {
+                    time: step as f64 * dt,
+                    part,
+                    file: name.to_string(),
+                })
+            })
+            .collect();
+        entries.sort_by(|a, b| a.time.total_cmp(&b.time).then(a.part.cmp(&b.part)));
+        entries.dedup();
+        crate::vtk::write_collection(&dir.join(format!("{model}.pvd")), &entries)?;
     }
-    writeln!(w, "\n</DataArray>")?;
-    writeln!(w, "</PointData>\n</Piece>\n</ImageData>\n</VTKFile>")?;
-    w.flush()?;
     Ok(())
 }
 

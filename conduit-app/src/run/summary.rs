@@ -103,6 +103,8 @@ pub fn summary(run: &Run) -> Value {
         .map(|(m, v)| (m.as_str(), json!(v)))
         .collect();
     json!({
+        "version": env!("CARGO_PKG_VERSION"),
+        "git_commit": option_env!("CONDUIT_GIT_COMMIT"),
         "scene": run.scene(),
         "lattice": d,
         "models": o.models,

@@ -64,6 +64,10 @@ pub struct StudyArgs {
     /// Scene file (conduit and effects; default: the default scene).
     #[arg(long)]
     pub scene: Option<std::path::PathBuf>,
+    /// Redraw study.png (stability: stability.png) from the study.csv (stability.csv) already
+    /// in --out, running nothing: the figures in `docs/study` are regenerated this way.
+    #[arg(long)]
+    pub replot: bool,
 }
 
 /// Observed order a second-order case must show in each series (issue: slope -2 +- 0.15).
@@ -273,6 +277,84 @@ pub fn markdown(title: &str, rows: &[Row], fits: &[SeriesFit]) -> String {
     s
 }
 
+/// The rows of a `study.csv` written by [`write_csv`]; errors name the file and line.
+pub fn read_csv(path: &Path) -> Result<Vec<Row>> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let mut lines = text.lines().enumerate();
+    match lines.next() {
+        Some((_, h)) if h.trim() == CSV_HEADER => {}
+        _ => anyhow::bail!(
+            "{}: line 1: not a study.csv (expected the header {CSV_HEADER})",
+            path.display()
+        ),
+    }
+    let mut rows = Vec::new();
+    for (i, line) in lines.filter(|(_, l)| !l.trim().is_empty()) {
+        let f: Vec<&str> = line.split(',').collect();
+        let bad =
+            |what: &str| anyhow::anyhow!("{}: line {}: {what} in `{line}`", path.display(), i + 1);
+        if f.len() != 11 {
+            return Err(bad("expected 11 comma-separated fields"));
+        }
+        let num = |k: usize| f[k].parse::<f64>().map_err(|_| bad("a number expected"));
+        rows.push(Row {
+            case: f[0].into(),
+            lattice: f[1].into(),
+            operator: f[2].into(),
+            precision: f[3].into(),
+            n: f[4].parse().map_err(|_| bad("n must be a count"))?,
+            steps: f[5].parse().map_err(|_| bad("steps must be a count"))?,
+            wall_seconds: num(6)?,
+            mlups: num(7)?,
+            error_metric: f[8].into(),
+            error: num(9)?,
+            stable: f[10]
+                .parse()
+                .map_err(|_| bad("stable must be true or false"))?,
+        });
+    }
+    Ok(rows)
+}
+
+/// The plot title of a study of `case` (the cavity names its Reynolds number).
+fn title_of(case: StudyCase, re: Option<f64>) -> String {
+    match case {
+        StudyCase::Cavity => format!(
+            "cavity Re {}: error against Ghia et al. (1982) vs time",
+            re.unwrap_or(crate::validate::cavity::DEFAULT_RE)
+        ),
+        StudyCase::Conduit => "conduit scene: distance from the finest grid vs time".to_string(),
+        c => format!("{}: error vs time", c.name()),
+    }
+}
+
+/// `--replot`: the study's picture drawn again from its CSV in `out`.
+fn replot(a: &StudyArgs, out: &Path) -> Result<Report> {
+    let mut report = crate::validate::blank_report(&format!("study-{}", a.case.name()), "", 0, "");
+    match a.case {
+        StudyCase::Effects => anyhow::bail!("--replot: study effects draws no picture yet"),
+        StudyCase::Stability => {
+            let case = a.stability_case.unwrap_or(stability::StabilityCase::Cavity);
+            let rows = stability::read_csv(&out.join("stability.csv"))?;
+            stability::draw(&out.join("stability.png"), case, &rows)?;
+            report.n = rows.iter().map(|r| r.n).max().unwrap_or(0);
+        }
+        case => {
+            let rows = read_csv(&out.join("study.csv"))?;
+            plot::draw(
+                &out.join("study.png"),
+                &title_of(case, a.re.first().copied()),
+                &rows,
+            )?;
+            report.n = rows.iter().map(|r| r.n).max().unwrap_or(0);
+        }
+    }
+    report.passed = true;
+    report.details = serde_json::json!({ "replotted": out.display().to_string() });
+    Ok(report)
+}
+
 /// Writes study.csv and study.png into `out` (created if needed).
 pub fn write_outputs(out: &Path, title: &str, rows: &[Row]) -> Result<()> {
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
@@ -302,6 +384,9 @@ pub fn execute(a: &StudyArgs, json: bool) -> Result<Report> {
         .out
         .clone()
         .unwrap_or_else(|| format!("study-{}", a.case.name()).into());
+    if a.replot {
+        return replot(a, &out);
+    }
     if a.case == StudyCase::Effects {
         return effects_report(a, &out, json);
     }
@@ -368,16 +453,7 @@ pub fn execute(a: &StudyArgs, json: bool) -> Result<Report> {
         }
     };
     rows.sort_by_key(|r| (r.series(), r.n));
-    let title = match a.case {
-        StudyCase::Cavity => format!(
-            "cavity Re {}: error against Ghia et al. (1982) vs time",
-            a.re.first()
-                .copied()
-                .unwrap_or(crate::validate::cavity::DEFAULT_RE)
-        ),
-        StudyCase::Conduit => "conduit scene: distance from the finest grid vs time".to_string(),
-        c => format!("{}: error vs time", c.name()),
-    };
+    let title = title_of(a.case, a.re.first().copied());
     let mut fits = fit_series(&rows);
     if a.case == StudyCase::Conduit {
         // Against its own finest grid the error is C (n^-p - finest^-p), not a power law.

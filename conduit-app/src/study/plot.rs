@@ -1,28 +1,14 @@
 //! `study.png`: error against wall time on log-log axes, one series per operator/precision, each
-//! point labelled by its resolution, and the Pareto front (the configurations no faster one beats)
-//! drawn as a dashed black line.
+//! resolution labelled once (at its fastest point), and the Pareto front (the configurations no
+//! faster one beats) drawn as a dashed black line.
 
 use std::collections::BTreeMap;
 use std::path::Path;
-use std::sync::Once;
 
 use anyhow::{Result, anyhow};
 use plotters::prelude::*;
-use plotters::style::FontStyle;
 
 use super::{Row, pareto};
-
-/// DejaVu Sans Mono (Bitstream Vera licence, `assets/DejaVuSansMono.LICENSE`): plotters draws
-/// text only with a registered font, and a bundled one needs nothing from the system.
-static FONT: &[u8] = include_bytes!("../../assets/DejaVuSansMono.ttf");
-
-pub(crate) fn register_font() {
-    static ONCE: Once = Once::new();
-    ONCE.call_once(|| {
-        // The bundled file is a valid TrueType font; were it not, text would be left out.
-        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
-    });
-}
 
 /// Powers of ten bracketing `lo..hi`.
 pub(crate) fn decades(lo: f64, hi: f64) -> (f64, f64) {
@@ -32,15 +18,43 @@ pub(crate) fn decades(lo: f64, hi: f64) -> (f64, f64) {
     )
 }
 
+/// What a study's error metric measures, in words and units, for an axis.
+pub(crate) fn metric_label(metric: &str) -> String {
+    match metric {
+        "l2_velocity" => "velocity error, relative L2 norm against the exact solution (-)".into(),
+        "max_centreline_error_ghia" => {
+            "largest centreline velocity error against Ghia et al. (1982) (/ lid speed)".into()
+        }
+        "cd_relative_error" => "drag coefficient error, |cD - 5.58| / 5.58 (-)".into(),
+        "trajectory_distance_over_height" => {
+            "mean distance to the finest grid's trajectories (/ conduit height)".into()
+        }
+        "kinetic_energy_lost" => "kinetic energy lost, relative to the start (-)".into(),
+        other => other.to_string(),
+    }
+}
+
+/// Tick labels of a log axis: the powers of ten as 1e-3, the steps between as 2e-3, 5e-3.
+pub(crate) fn log_tick(v: f64) -> String {
+    let e = v.log10().floor();
+    let m = v / 10f64.powf(e);
+    let m = m.round();
+    if m >= 10.0 {
+        format!("1e{}", e + 1.0)
+    } else {
+        format!("{m:.0}e{e}")
+    }
+}
+
 /// Draws the rows of one study into `path`.
 pub fn draw(path: &Path, title: &str, rows: &[Row]) -> Result<()> {
-    register_font();
+    crate::canvas::register_font();
     let err = |e: &dyn std::fmt::Display| anyhow!("cannot draw {}: {e}", path.display());
     let points: Vec<&Row> = rows
         .iter()
         .filter(|r| r.measured() && r.wall_seconds > 0.0)
         .collect();
-    let root = BitMapBackend::new(path, (1000, 720)).into_drawing_area();
+    let root = crate::canvas::Canvas::new(path, (1000, 720)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(&e))?;
     if points.is_empty() {
         root.titled(
@@ -59,11 +73,16 @@ pub fn draw(path: &Path, title: &str, rows: &[Row]) -> Result<()> {
                 if min { a.min(b) } else { a.max(b) }
             })
     };
+    // Room around the points (a point on a decade would sit on the frame), and on the left for
+    // the resolution labels.
     let (t0, t1) = decades(
-        fold(|r| r.wall_seconds, true),
-        fold(|r| r.wall_seconds, false),
+        fold(|r| r.wall_seconds, true) / 3.0,
+        fold(|r| r.wall_seconds, false) * 1.3,
     );
-    let (e0, e1) = decades(fold(|r| r.error, true), fold(|r| r.error, false));
+    let (e0, e1) = decades(
+        fold(|r| r.error, true) / 1.3,
+        fold(|r| r.error, false) * 1.3,
+    );
     let metric = &points[0].error_metric;
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 24))
@@ -75,13 +94,24 @@ pub fn draw(path: &Path, title: &str, rows: &[Row]) -> Result<()> {
     chart
         .configure_mesh()
         .x_desc("wall time of the stepping (s)")
-        .y_desc(metric.as_str())
-        .x_label_formatter(&|v| format!("{v:.0e}"))
-        .y_label_formatter(&|v| format!("{v:.0e}"))
+        .y_desc(metric_label(metric))
+        .x_labels(12)
+        .y_labels(12)
+        .x_label_formatter(&|v| log_tick(*v))
+        .y_label_formatter(&|v| log_tick(*v))
         .label_style(("sans-serif", 15))
         .axis_desc_style(("sans-serif", 17))
         .draw()
         .map_err(|e| err(&e))?;
+    // Each resolution is labelled once, at its fastest point: the labels of one n in several
+    // series would sit on top of each other.
+    let mut fastest: BTreeMap<usize, &Row> = BTreeMap::new();
+    for r in &points {
+        let e = fastest.entry(r.n).or_insert(r);
+        if r.wall_seconds < e.wall_seconds {
+            *e = r;
+        }
+    }
     let mut series: BTreeMap<String, Vec<&Row>> = BTreeMap::new();
     for r in &points {
         series.entry(r.series()).or_default().push(r);
@@ -97,15 +127,20 @@ pub fn draw(path: &Path, title: &str, rows: &[Row]) -> Result<()> {
             .legend(move |(x, y)| {
                 PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
             });
-        let font = ("sans-serif", 13).into_font().color(&colour);
         chart
-            .draw_series(pts.iter().map(|r| {
-                EmptyElement::at((r.wall_seconds, r.error))
-                    + Circle::new((0, 0), 4, colour.filled())
-                    + Text::new(format!("n={}", r.n), (6, -14), font.clone())
-            }))
+            .draw_series(
+                pts.iter()
+                    .map(|r| Circle::new((r.wall_seconds, r.error), 4, colour.filled())),
+            )
             .map_err(|e| err(&e))?;
     }
+    let font = ("sans-serif", 14).into_font().color(&BLACK);
+    chart
+        .draw_series(fastest.values().map(|r| {
+            EmptyElement::at((r.wall_seconds, r.error))
+                + Text::new(format!("n={}", r.n), (-62, -6), font.clone())
+        }))
+        .map_err(|e| err(&e))?;
     let front: Vec<(f64, f64)> = pareto(rows)
         .iter()
         .map(|r| (r.wall_seconds, r.error))
@@ -114,7 +149,14 @@ pub fn draw(path: &Path, title: &str, rows: &[Row]) -> Result<()> {
         .draw_series(DashedLineSeries::new(front, 6, 4, BLACK.stroke_width(1)))
         .map_err(|e| err(&e))?
         .label("Pareto front")
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(1)));
+        .legend(|(x, y)| {
+            plotters::element::DashedPathElement::new(
+                vec![(x, y), (x + 20, y)],
+                6,
+                4,
+                BLACK.stroke_width(1),
+            )
+        });
     chart
         .configure_series_labels()
         .position(SeriesLabelPosition::UpperRight)

@@ -257,6 +257,56 @@ pub fn write_csv(path: &Path, rows: &[StabilityRow]) -> Result<()> {
     std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))
 }
 
+/// The rows of a `stability.csv` written by [`write_csv`]; errors name the file and line.
+pub fn read_csv(path: &Path) -> Result<Vec<StabilityRow>> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let mut lines = text.lines().enumerate();
+    match lines.next() {
+        Some((_, h)) if h.trim() == CSV_HEADER => {}
+        _ => anyhow::bail!(
+            "{}: line 1: not a stability.csv (expected the header {CSV_HEADER})",
+            path.display()
+        ),
+    }
+    let mut rows = Vec::new();
+    for (i, line) in lines.filter(|(_, l)| !l.trim().is_empty()) {
+        let f: Vec<&str> = line.split(',').collect();
+        let bad =
+            |what: &str| anyhow::anyhow!("{}: line {}: {what} in `{line}`", path.display(), i + 1);
+        if f.len() != 13 {
+            return Err(bad("expected 13 comma-separated fields"));
+        }
+        let num = |k: usize| f[k].parse::<f64>().map_err(|_| bad("a number expected"));
+        let flag = |k: usize| {
+            f[k].parse::<bool>()
+                .map_err(|_| bad("true or false expected"))
+        };
+        rows.push(StabilityRow {
+            case: f[0].into(),
+            operator: f[1].into(),
+            n: f[2].parse().map_err(|_| bad("n must be a count"))?,
+            parameter: f[3].into(),
+            value: num(4)?,
+            tau: num(5)?,
+            steps: f[6].parse().map_err(|_| bad("steps must be a count"))?,
+            wall_seconds: num(7)?,
+            stable: flag(8)?,
+            diverged_at_step: match f[9] {
+                "" => None,
+                s => Some(
+                    s.parse()
+                        .map_err(|_| bad("the diverging step must be a count"))?,
+                ),
+            },
+            error_metric: f[10].into(),
+            error: num(11)?,
+            passed: flag(12)?,
+        });
+    }
+    Ok(rows)
+}
+
 /// The map's axes: the distinct resolutions and swept values, ascending.
 fn axes(rows: &[StabilityRow]) -> (Vec<usize>, Vec<f64>) {
     let mut ns: Vec<usize> = rows.iter().map(|r| r.n).collect();
@@ -340,14 +390,14 @@ pub fn check_values(case: StabilityCase, values: &[f64]) -> Result<()> {
 /// labelled with the step.
 pub fn draw(path: &Path, case: StabilityCase, rows: &[StabilityRow]) -> Result<()> {
     use plotters::prelude::*;
-    super::plot::register_font();
+    crate::canvas::register_font();
     let err = |e: &dyn std::fmt::Display| anyhow::anyhow!("cannot draw {}: {e}", path.display());
     let mut operators: Vec<&str> = rows.iter().map(|r| r.operator.as_str()).collect();
     operators.dedup();
     let columns = operators.len().clamp(1, 2);
     let lines = operators.len().div_ceil(columns).max(1);
     let size = ((560 * columns as u32).max(1120), 420 * lines as u32 + 60);
-    let root = BitMapBackend::new(path, size).into_drawing_area();
+    let root = crate::canvas::Canvas::new(path, size).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(&e))?;
     let (parameter, label) = case.parameter();
     let title = format!(

@@ -229,7 +229,7 @@ pub struct SedimentationArgs {
     /// Cells per diameter of each grid, coarse to fine (comma separated).
     #[arg(long, value_delimiter = ',', default_values_t = [8usize, 12, 18], value_parser = super::count, allow_negative_numbers = true)]
     pub n: Vec<usize>,
-    /// Write trajectories_n<N>.csv (the position and velocity history) for each grid here.
+    /// Write `trajectories_n<N>.csv` (the position and velocity history) for each grid here.
     #[arg(long)]
     pub out: Option<std::path::PathBuf>,
     /// Density ratio rho_s / rho_f of disk to water, > 1 [default: 1.25].

@@ -166,8 +166,47 @@ fn a_run_writes_every_output_and_the_models_agree() {
     // 31 samples of 2 disks for each of the 2 models, plus the header.
     assert_eq!(header.lines().count(), 1 + 31 * 2 * 2);
     assert!(out_dir.join("collisions.csv").exists());
-    assert!(out_dir.join("fields/resolved_00000300.vti").exists());
-    assert!(out_dir.join("fields/explicit_00000300.vti").exists());
+    for model in ["resolved", "explicit"] {
+        // A frame at step 0 and at each field interval, the disks beside each field, and the
+        // series that lists them at their physical times (field part 0, disks part 1).
+        for step in [0, 300] {
+            assert!(
+                out_dir
+                    .join(format!("fields/{model}_{step:08}.vti"))
+                    .exists()
+            );
+            assert!(
+                out_dir
+                    .join(format!("fields/{model}_disks_{step:08}.vtp"))
+                    .exists()
+            );
+        }
+        let pvd = std::fs::read_to_string(out_dir.join(format!("fields/{model}.pvd"))).unwrap();
+        assert!(
+            pvd.contains(&format!("part=\"0\" file=\"{model}_00000000.vti\"")),
+            "{pvd}"
+        );
+        assert!(
+            pvd.contains(&format!("part=\"1\" file=\"{model}_disks_00000300.vtp\"")),
+            "{pvd}"
+        );
+        assert!(pvd.contains("timestep=\"0e0\""), "{pvd}");
+        let vti = std::fs::read(out_dir.join(format!("fields/{model}_00000300.vti"))).unwrap();
+        let head = String::from_utf8_lossy(&vti[..vti.len().min(2000)]);
+        for name in [
+            "density",
+            "pressure",
+            "velocity",
+            "vorticity",
+            "solid",
+            "TIME",
+        ] {
+            assert!(
+                head.contains(&format!("Name=\"{name}\"")),
+                "{name} missing: {head}"
+            );
+        }
+    }
     let png = std::fs::read(out_dir.join("trajectories.png")).unwrap();
     assert_eq!(&png[1..4], b"PNG");
     let summary: serde_json::Value =
@@ -175,6 +214,20 @@ fn a_run_writes_every_output_and_the_models_agree() {
             .unwrap();
     for phase in ["fluid", "boundaries", "particles", "collisions", "output"] {
         assert!(summary["phase_seconds"][phase].as_f64().unwrap() >= 0.0);
+    }
+    // The program that wrote it: its version, and the commit when built from a git checkout.
+    assert_eq!(summary["version"], env!("CARGO_PKG_VERSION"));
+    assert!(summary["git_commit"].is_null() || summary["git_commit"].as_str().unwrap().len() == 40);
+    let collisions = std::fs::read_to_string(out_dir.join("collisions.csv")).unwrap();
+    assert!(collisions.starts_with(
+        "model,time_s,kind,particle,other,x_m,y_m,normal_impulse_n_s_per_m,partner_kind,other_particle,wall\n"
+    ));
+    for row in collisions.lines().skip(1) {
+        let f: Vec<&str> = row.split(',').collect();
+        match f[2] {
+            "particle-particle" => assert!(f[8] == "particle" && f[9] == f[4] && f[10].is_empty()),
+            _ => assert!(f[8] == "wall" && f[9].is_empty() && f[10] == f[4]),
+        }
     }
     assert!(summary["mlups"].as_f64().unwrap() > 0.0);
     assert!(summary["alpha"]["resolved"]["solved"].as_u64().is_some());
@@ -349,6 +402,8 @@ fn resume_after_a_checkpoint_is_bit_for_bit() {
         "collisions.csv",
         "fields/resolved_00000300.vti",
         "fields/explicit_00000300.vti",
+        "fields/resolved_disks_00000300.vtp",
+        "fields/explicit.pvd",
     ] {
         let a = std::fs::read(whole.join(file)).unwrap();
         let b = std::fs::read(resumed.join(file)).unwrap();
