@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Regenerates README's "What accuracy costs" section data: every `conduit study` case with its
+# Regenerates the data of docs/accuracy.md: every `conduit study` case with its
 # default sweep, into docs/study/<case>/ (study.csv, study.png or effects.csv) and
 # docs/study/<case>.md (the markdown table). About 6 minutes on 2 cores, release build excluded.
 # Run it alone: other load on the machine changes the times.

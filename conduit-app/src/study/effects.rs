@@ -98,11 +98,41 @@ pub struct EffectRow {
     pub wall_seconds: f64,
     /// Time per phase (s).
     pub phases: Phases,
+    /// Mean distance (m) between this variant's disk positions and those of the scene with
+    /// every effect on, over the samples (model, disk, step) both have; NaN where they share
+    /// none (the fluid-only variant has no disks).
+    pub shift_m: f64,
+}
+
+/// A disk's position (m) in one sample: model name, disk, step, centre.
+type Position = (String, usize, u64, [f64; 2]);
+
+/// Mean distance between the positions of `samples` and those of `base` at the same model
+/// name, disk and step (NaN where none match).
+fn mean_shift(base: &[Position], samples: &[Position]) -> f64 {
+    use std::collections::HashMap;
+    let at: HashMap<(&str, usize, u64), [f64; 2]> = base
+        .iter()
+        .map(|(m, k, s, p)| ((m.as_str(), *k, *s), *p))
+        .collect();
+    let (mut sum, mut count) = (0.0, 0usize);
+    for (m, k, s, p) in samples {
+        if let Some(q) = at.get(&(m.as_str(), *k, *s)) {
+            sum += (p[0] - q[0]).hypot(p[1] - q[1]);
+            count += 1;
+        }
+    }
+    if count == 0 {
+        f64::NAN
+    } else {
+        sum / count as f64
+    }
 }
 
 /// Runs every variant of `base` to its end (`duration` overrides the scene's run length).
 pub fn run(base: &Scene, duration: Option<f64>) -> Result<Vec<EffectRow>> {
     let mut rows = Vec::new();
+    let mut baseline: Option<Vec<Position>> = None;
     for mut v in variants(base) {
         if let Some(d) = duration {
             v.scene.run.duration = d;
@@ -122,7 +152,19 @@ pub fn run(base: &Scene, duration: Option<f64>) -> Result<Vec<EffectRow>> {
                 ""
             }
         );
+        let positions: Vec<Position> = o
+            .samples
+            .iter()
+            .map(|x| (o.models[x.model].clone(), x.particle, x.step, x.position))
+            .collect();
+        // The first variant switches nothing off: the others are measured against it.
+        let shift_m = match &baseline {
+            Some(b) => mean_shift(b, &positions),
+            None => 0.0,
+        };
+        baseline.get_or_insert(positions);
         rows.push(EffectRow {
+            shift_m,
             variant: v.name.into(),
             switched_off: v.what.into(),
             models: o.models.clone(),
@@ -137,7 +179,7 @@ pub fn run(base: &Scene, duration: Option<f64>) -> Result<Vec<EffectRow>> {
 }
 
 /// Header of `effects.csv`.
-pub const CSV_HEADER: &str = "variant,switched_off,models,steps,stable,wall_seconds,fluid_s,boundaries_s,particles_s,collisions_s,output_s";
+pub const CSV_HEADER: &str = "variant,switched_off,models,steps,stable,wall_seconds,fluid_s,boundaries_s,particles_s,collisions_s,output_s,shift_m";
 
 /// Writes `effects.csv`.
 pub fn write_csv(path: &Path, rows: &[EffectRow]) -> Result<()> {
@@ -147,7 +189,7 @@ pub fn write_csv(path: &Path, rows: &[EffectRow]) -> Result<()> {
         let p = r.phases;
         writeln!(
             text,
-            "{},{},{},{},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6}",
+            "{},{},{},{},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6e}",
             r.variant,
             r.switched_off,
             r.models.join("+"),
@@ -158,7 +200,8 @@ pub fn write_csv(path: &Path, rows: &[EffectRow]) -> Result<()> {
             p.boundaries,
             p.particles,
             p.collisions,
-            p.output
+            p.output,
+            r.shift_m
         )
         .expect("writing to a String");
     }
@@ -170,15 +213,15 @@ pub fn write_csv(path: &Path, rows: &[EffectRow]) -> Result<()> {
 pub fn markdown(rows: &[EffectRow]) -> String {
     let mut s = String::from(
         "## What each effect costs (phase times in s, summed over the force models)\n\n\
-         | switched off | models | steps | stable | total | fluid | boundaries | particles | collisions | ms per step | vs all |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|\n",
+         | switched off | models | steps | stable | total | fluid | boundaries | particles | collisions | ms per step | vs all | moves the disks by (mm) |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     let per_step = |r: &EffectRow| 1e3 * r.wall_seconds / r.steps.max(1) as f64;
     let all = rows.first().map(per_step).unwrap_or(f64::NAN);
     for r in rows {
         let p = r.phases;
         s.push_str(&format!(
-            "| {} | {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.2} |\n",
+            "| {} | {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.2} | {} |\n",
             r.switched_off,
             r.models.join(", "),
             r.steps,
@@ -189,7 +232,12 @@ pub fn markdown(rows: &[EffectRow]) -> String {
             p.particles,
             p.collisions,
             per_step(r),
-            per_step(r) / all
+            per_step(r) / all,
+            if r.shift_m.is_finite() {
+                format!("{:.3}", 1e3 * r.shift_m)
+            } else {
+                "-".into()
+            }
         ));
     }
     for r in rows.iter().filter(|r| !r.stable && !r.may_stop.is_empty()) {
@@ -200,4 +248,124 @@ pub fn markdown(rows: &[EffectRow]) -> String {
     }
     s.push_str("\nms per step is the comparable figure where a variant stopped early.\n");
     s
+}
+
+/// `effects.png`: per variant, the time per step against the scene with every effect on, and how
+/// far switching the effect off moves the disks (mean distance, mm).
+pub fn draw(path: &Path, rows: &[EffectRow]) -> Result<()> {
+    use plotters::prelude::*;
+    crate::canvas::register_font();
+    let err = |e: &dyn std::fmt::Display| anyhow::anyhow!("cannot draw {}: {e}", path.display());
+    let root = crate::canvas::Canvas::new(path, (1300, 120 + 44 * rows.len().max(1) as u32))
+        .into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    let root = root
+        .titled(
+            "What each effect costs and what it changes (the scene with the effect switched off)",
+            ("sans-serif", 18),
+        )
+        .map_err(|e| err(&e))?;
+    let per_step = |r: &EffectRow| 1e3 * r.wall_seconds / r.steps.max(1) as f64;
+    let all = rows.first().map(per_step).unwrap_or(1.0);
+    let names: Vec<String> = rows.iter().map(|r| r.switched_off.clone()).collect();
+    let n = rows.len() as f64;
+    let panels = root.split_evenly((1, 2));
+    type Measure = Box<dyn Fn(&EffectRow) -> f64>;
+    let columns: [(&str, Measure); 2] = [
+        (
+            "time per step / time with every effect on (-)",
+            Box::new(move |r: &EffectRow| per_step(r) / all),
+        ),
+        (
+            "mean distance the disks move (mm)",
+            Box::new(|r: &EffectRow| 1e3 * r.shift_m),
+        ),
+    ];
+    for (k, (panel, (label, value))) in panels.iter().zip(columns.iter()).enumerate() {
+        let hi = rows
+            .iter()
+            .map(value)
+            .filter(|v| v.is_finite())
+            .fold(0.0f64, f64::max)
+            .max(1e-9)
+            * 1.15;
+        let mut chart = ChartBuilder::on(panel)
+            .margin(12)
+            .x_label_area_size(44)
+            .y_label_area_size(if k == 0 { 250 } else { 10 })
+            .build_cartesian_2d(0.0..hi, -0.5..n - 0.5)
+            .map_err(|e| err(&e))?;
+        let names = names.clone();
+        chart
+            .configure_mesh()
+            .disable_y_mesh()
+            .x_desc(*label)
+            .y_labels(rows.len())
+            .y_label_formatter(&move |v| {
+                let i = v.round();
+                if k == 0 && (v - i).abs() < 1e-6 && i >= 0.0 {
+                    names.get(i as usize).cloned().unwrap_or_default()
+                } else {
+                    String::new()
+                }
+            })
+            .x_label_formatter(&|v| format!("{v:.2}"))
+            .label_style(("sans-serif", 13))
+            .axis_desc_style(("sans-serif", 14))
+            .draw()
+            .map_err(|e| err(&e))?;
+        let colour = if k == 0 { BLUE } else { RGBColor(200, 90, 20) };
+        chart
+            .draw_series(rows.iter().enumerate().filter_map(|(i, r)| {
+                let v = value(r);
+                v.is_finite().then(|| {
+                    Rectangle::new(
+                        [(0.0, i as f64 - 0.3), (v, i as f64 + 0.3)],
+                        colour.mix(0.7).filled(),
+                    )
+                })
+            }))
+            .map_err(|e| err(&e))?;
+    }
+    root.present().map_err(|e| err(&e))?;
+    Ok(())
+}
+
+/// The rows of an `effects.csv` written by [`write_csv`] (older files without `shift_m` read
+/// as NaN there); errors name the file and line.
+pub fn read_csv(path: &Path) -> Result<Vec<EffectRow>> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let mut rows = Vec::new();
+    for (i, line) in text.lines().enumerate().skip(1) {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let f: Vec<&str> = line.split(',').collect();
+        let bad = |what: &str| anyhow::anyhow!("{}: line {}: {what}", path.display(), i + 1);
+        if f.len() < 11 {
+            return Err(bad("expected at least 11 comma-separated fields"));
+        }
+        let num = |k: usize| f[k].parse::<f64>().map_err(|_| bad("a number expected"));
+        rows.push(EffectRow {
+            variant: f[0].into(),
+            switched_off: f[1].into(),
+            models: f[2].split('+').map(String::from).collect(),
+            steps: f[3].parse().map_err(|_| bad("steps must be a count"))?,
+            stable: f[4]
+                .parse()
+                .map_err(|_| bad("stable must be true or false"))?,
+            may_stop: String::new(),
+            wall_seconds: num(5)?,
+            phases: Phases {
+                fluid: num(6)?,
+                boundaries: num(7)?,
+                particles: num(8)?,
+                collisions: num(9)?,
+                output: num(10)?,
+            },
+            shift_m: if f.len() > 11 { num(11)? } else { f64::NAN },
+        });
+    }
+    Ok(rows)
 }

@@ -64,7 +64,7 @@ pub struct StudyArgs {
     /// Scene file (conduit and effects; default: the default scene).
     #[arg(long)]
     pub scene: Option<std::path::PathBuf>,
-    /// Redraw study.png (stability: stability.png) from the study.csv (stability.csv) already
+    /// Redraw study.png (stability: stability.png, effects: effects.png) from the CSV already
     /// in --out, running nothing: the figures in `docs/study` are regenerated this way.
     #[arg(long)]
     pub replot: bool,
@@ -333,7 +333,10 @@ fn title_of(case: StudyCase, re: Option<f64>) -> String {
 fn replot(a: &StudyArgs, out: &Path) -> Result<Report> {
     let mut report = crate::validate::blank_report(&format!("study-{}", a.case.name()), "", 0, "");
     match a.case {
-        StudyCase::Effects => anyhow::bail!("--replot: study effects draws no picture yet"),
+        StudyCase::Effects => {
+            let rows = effects::read_csv(&out.join("effects.csv"))?;
+            effects::draw(&out.join("effects.png"), &rows)?;
+        }
         StudyCase::Stability => {
             let case = a.stability_case.unwrap_or(stability::StabilityCase::Cavity);
             let rows = stability::read_csv(&out.join("stability.csv"))?;
@@ -643,6 +646,7 @@ fn effects_report(a: &StudyArgs, out: &Path, json: bool) -> Result<Report> {
     print_markdown(&text, json);
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     effects::write_csv(&out.join("effects.csv"), &rows)?;
+    effects::draw(&out.join("effects.png"), &rows)?;
     let mut report = crate::validate::blank_report(
         "study-effects",
         "d2q9",

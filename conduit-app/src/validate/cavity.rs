@@ -6,7 +6,7 @@
 //! v / U along the horizontal one are interpolated linearly (between nodes at (j + 1/2) / N, and the
 //! wall values) at Ghia's 17 points, and the largest absolute differences are reported.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use lbm_boundaries::{DomainSides, Face};
@@ -152,6 +152,50 @@ impl Cavity {
     /// its instantiations are compiled once, in this crate).
     pub fn run_with(self, precision: PrecisionArg, spec: OperatorSpec) -> Result<Report> {
         crate::dispatch::dispatch_2d(precision, spec, self)
+    }
+}
+
+impl Cavity {
+    /// `centrelines.png`: u along the vertical and v along the horizontal centreline, with
+    /// Ghia et al.'s values where they tabulate this Reynolds number.
+    fn draw_centrelines(&self, path: &Path, u: &[f64], v: &[f64], stable: bool) -> Result<()> {
+        use super::plot::{Panel, Series};
+        let n = u.len();
+        let at = |k: usize| (k as f64 + 0.5) / n as f64;
+        let re_int = self.re.round() as u32;
+        let tabulated = (self.re - re_int as f64).abs() < 1e-9;
+        let reference = |table: &str| {
+            tabulated
+                .then(|| ghia_table(table, re_int))
+                .flatten()
+                .map(|t| vec![Series::new("Ghia, Ghia & Shin (1982)", t)])
+                .unwrap_or_default()
+        };
+        let ours = format!("lbm-rs, N = {n}{}", if stable { "" } else { " (diverged)" });
+        let panels = [
+            Panel {
+                title: "vertical centreline x = 0.5".into(),
+                x_label: "u / U_lid".into(),
+                y_label: "y / L".into(),
+                lines: vec![Series::new(&ours, (0..n).map(|k| (u[k], at(k))).collect())],
+                markers: reference(GHIA_U)
+                    .into_iter()
+                    .map(|s| Series::new(s.label, s.points.iter().map(|&(y, g)| (g, y)).collect()))
+                    .collect(),
+            },
+            Panel {
+                title: "horizontal centreline y = 0.5".into(),
+                x_label: "x / L".into(),
+                y_label: "v / U_lid".into(),
+                lines: vec![Series::new(&ours, (0..n).map(|k| (at(k), v[k])).collect())],
+                markers: reference(GHIA_V),
+            },
+        ];
+        super::plot::draw(
+            path,
+            &format!("Lid-driven cavity, Re = {}: centreline velocities", self.re),
+            &panels,
+        )
     }
 }
 
@@ -332,6 +376,7 @@ impl Job for Cavity {
             };
             write("u_vertical_centerline.csv", &cu)?;
             write("v_horizontal_centerline.csv", &cv)?;
+            self.draw_centrelines(&dir.join("centrelines.png"), &u, &v, report.stable)?;
         }
         Ok(report)
     }

@@ -83,6 +83,8 @@ pub struct Cylinder {
     pub wall: WallRule,
     /// Peak inlet velocity, lattice units.
     pub u_peak: f64,
+    /// Where 2D-2 writes its force history (`force_history.csv`, `forces.png`).
+    pub out: Option<std::path::PathBuf>,
 }
 
 impl Cylinder {
@@ -246,6 +248,9 @@ impl Job for Cylinder {
                 report.tolerance.insert("strouhal_max".into(), 0.32);
                 details["published_bounds"] = json!({ "cd_max": [3.22, 3.24], "cl_max": [0.99, 1.01], "strouhal": [0.295, 0.305] });
                 details["lift_periods_measured"] = (crossings.len().saturating_sub(1)).into();
+                if let Some(dir) = &self.out {
+                    write_history(dir, &history, steps_per_second, report.stable)?;
+                }
                 details["health_failure"] = failure.into();
             }
         }
@@ -286,6 +291,10 @@ pub struct Args {
     /// Operator options.
     #[command(flatten)]
     pub op: OperatorArgs,
+    /// 2D-2: write the drag and lift history over the measured half (`force_history.csv`) and
+    /// its plot against the published bounds (`forces.png`) here.
+    #[arg(long)]
+    pub out: Option<std::path::PathBuf>,
 }
 
 impl Default for Args {
@@ -296,8 +305,80 @@ impl Default for Args {
             wall: WallArg::Interpolated,
             u_peak: U_PEAK,
             op: OperatorArgs::default(),
+            out: None,
         }
     }
+}
+
+/// `force_history.csv` (`time_s,cd,cl`, physical time of the benchmark) and `forces.png` with
+/// Schaefer & Turek's bounds on the largest drag and lift.
+fn write_history(
+    dir: &std::path::Path,
+    history: &[(u64, f64, f64)],
+    steps_per_second: f64,
+    stable: bool,
+) -> Result<()> {
+    use super::plot::{Panel, Series};
+    use anyhow::Context;
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let mut text = String::from("time_s,cd,cl\n");
+    for &(step, cd, cl) in history {
+        text.push_str(&format!("{},{cd},{cl}\n", step as f64 / steps_per_second));
+    }
+    let path = dir.join("force_history.csv");
+    std::fs::write(&path, text).with_context(|| format!("cannot write {}", path.display()))?;
+    let series = |k: usize| -> Vec<(f64, f64)> {
+        history
+            .iter()
+            .map(|h| {
+                (
+                    h.0 as f64 / steps_per_second,
+                    if k == 0 { h.1 } else { h.2 },
+                )
+            })
+            .collect()
+    };
+    let (t0, t1) = (
+        history
+            .first()
+            .map_or(0.0, |h| h.0 as f64 / steps_per_second),
+        history
+            .last()
+            .map_or(1.0, |h| h.0 as f64 / steps_per_second),
+    );
+    let bound = |label: &str, v: f64| {
+        Series::new(
+            label,
+            (0..=12)
+                .map(|i| (t0 + (t1 - t0) * i as f64 / 12.0, v))
+                .collect(),
+        )
+    };
+    let ours = if stable {
+        "lbm-rs"
+    } else {
+        "lbm-rs (diverged)"
+    };
+    super::plot::draw(
+        &dir.join("forces.png"),
+        "Schaefer & Turek 2D-2 (Re 100): drag and lift on the cylinder",
+        &[
+            Panel {
+                title: "drag coefficient".into(),
+                x_label: "time (s)".into(),
+                y_label: "cD (-)".into(),
+                lines: vec![Series::new(ours, series(0))],
+                markers: vec![bound("published cD max, 3.22-3.24 (midpoint)", 3.23)],
+            },
+            Panel {
+                title: "lift coefficient".into(),
+                x_label: "time (s)".into(),
+                y_label: "cL (-)".into(),
+                lines: vec![Series::new(ours, series(1))],
+                markers: vec![bound("published cL max, 0.99-1.01 (midpoint)", 1.0)],
+            },
+        ],
+    )
 }
 
 /// `conduit validate cylinder`.
@@ -335,6 +416,7 @@ pub fn execute(a: &Args) -> Result<Report> {
             WallArg::Interpolated => lbm_boundaries::WallRule::Interpolated,
         },
         u_peak: a.u_peak,
+        out: a.out.clone(),
     };
     op.finish(dispatch_2d(op.precision, sp, job)?, LatticeArg::D2q9)
 }

@@ -4,6 +4,7 @@ pub mod cavity;
 pub mod couette;
 pub mod cylinder;
 pub mod particles;
+pub mod plot;
 pub mod poiseuille;
 pub mod settling;
 pub mod shear_layer;

@@ -6,6 +6,7 @@ use anyhow::{Result, bail};
 use serde_json::json;
 
 use super::blank_report;
+use super::plot::{Panel, Series};
 use super::settling::{DEFAULT_TAU, SettlingCase, settled, terminal_velocity, write_trajectories};
 use super::{OperatorArgs, check_above};
 use crate::dispatch::LatticeArg;
@@ -76,10 +77,19 @@ pub fn sedimentation(
         stokes_reynolds <= STOKES_REGIME_REYNOLDS && width_diameters >= STOKES_NARROWEST_CHANNEL;
     let reynolds = |v: f64| v * case.diameter / case.viscosity;
     let mut last = None;
+    let mut histories = Vec::new();
     for &n in ns {
         let run = case.run(n, 10)?;
         if let Some(dir) = out {
             write_trajectories(&dir.join(format!("trajectories_n{n}.csv")), &run)?;
+            histories.push(Series::new(
+                format!("{n} cells per diameter"),
+                run.samples
+                    .iter()
+                    .filter(|x| x.particle == 0)
+                    .map(|x| (x.time, -x.velocity[1]))
+                    .collect(),
+            ));
         }
         stable &= run.failure.is_none();
         let v = terminal_velocity(&run, 0);
@@ -133,6 +143,34 @@ pub fn sedimentation(
     } else {
         tolerance.insert("terminal_velocity_change".into(), CONVERGENCE_TOLERANCE);
     }
+    if let Some(dir) = out {
+        // Faxen's Stokes-limit speed as a reference line where it is the reference.
+        let end = histories
+            .iter()
+            .flat_map(|h| h.points.last().map(|p| p.0))
+            .fold(0.0, f64::max);
+        let markers = if stokes_judged {
+            vec![Series::new(
+                "Faxen (1946), Stokes limit between two walls",
+                (0..=10).map(|i| (end * i as f64 / 10.0, stokes)).collect(),
+            )]
+        } else {
+            Vec::new()
+        };
+        super::plot::draw(
+            &dir.join("settling.png"),
+            &format!(
+                "A disk settling in a channel {width_diameters:.0} diameters wide: settling speed"
+            ),
+            &[Panel {
+                title: "disk 0".into(),
+                x_label: "time (s)".into(),
+                y_label: "settling speed -v_y (m/s)".into(),
+                lines: histories,
+                markers,
+            }],
+        )?;
+    }
     if stokes_judged {
         tolerance.insert("settled_vs_stokes".into(), STOKES_TOLERANCE);
         // Order at which the error against Faxen falls between the two finest grids.
@@ -172,6 +210,40 @@ pub fn dkt(n: usize, duration: f64, out: Option<&Path>) -> Result<Report> {
     let run = case.run(n, 20)?;
     if let Some(dir) = out {
         write_trajectories(&dir.join("trajectories.csv"), &run)?;
+        let path_of = |k: usize, f: fn(&super::settling::Sample) -> (f64, f64)| {
+            run.samples
+                .iter()
+                .filter(|x| x.particle == k)
+                .map(f)
+                .collect::<Vec<_>>()
+        };
+        let names = ["disk 0 (starts below)", "disk 1 (starts above)"];
+        super::plot::draw(
+            &dir.join("dkt.png"),
+            "Drafting, kissing and tumbling of two settling disks",
+            &[
+                Panel {
+                    title: "paths".into(),
+                    x_label: "x (m)".into(),
+                    y_label: "y (m)".into(),
+                    lines: (0..2)
+                        .map(|k| {
+                            Series::new(names[k], path_of(k, |x| (x.position[0], x.position[1])))
+                        })
+                        .collect(),
+                    markers: Vec::new(),
+                },
+                Panel {
+                    title: "heights".into(),
+                    x_label: "time (s)".into(),
+                    y_label: "y (m)".into(),
+                    lines: (0..2)
+                        .map(|k| Series::new(names[k], path_of(k, |x| (x.time, x.position[1]))))
+                        .collect(),
+                    markers: Vec::new(),
+                },
+            ],
+        )?;
     }
     let mut report = blank_report("dkt", "d2q9", n, DKT_REFERENCE);
     report.steps = run.steps;

@@ -85,6 +85,7 @@ fn cylinder_2d1_drag_and_lift() {
         kernel: Kernel::Simd,
         wall: lbm_boundaries::WallRule::Interpolated,
         u_peak,
+        out: None,
     })
     .run_with(
         PrecisionArg::F64,

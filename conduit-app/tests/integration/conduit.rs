@@ -644,7 +644,7 @@ fn bench_scene_reports_a_health_failure() {
     }
 }
 
-/// The scenes behind the README's validity table (`scripts/validity`) stay valid scene files.
+/// The scenes behind the validity table of docs/validity.md (`scripts/validity`) stay valid scene files.
 #[test]
 fn the_validity_scenes_set_up() {
     let dir = format!("{}/../scripts/validity", env!("CARGO_MANIFEST_DIR"));

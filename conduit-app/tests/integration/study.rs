@@ -71,6 +71,21 @@ fn taylor_green_study_shows_second_order_in_every_series() {
     );
     let png = std::fs::read(dir.join("study.png")).unwrap();
     assert_eq!(&png[..4], b"\x89PNG");
+    // --replot draws the same picture again from study.csv, running nothing.
+    std::fs::remove_file(dir.join("study.png")).unwrap();
+    let out = conduit(&[
+        "study",
+        "taylor-green",
+        "--replot",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(std::fs::read(dir.join("study.png")).unwrap(), png);
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -99,6 +114,16 @@ fn effects_study_zeroes_the_phase_of_each_switched_off_effect() {
     }
     let csv = std::fs::read_to_string(dir.join("effects.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + rows.len());
+    // How far each effect moves the disks: nothing for the baseline, a distance where the disks
+    // exist, none without disks (NaN, written as null).
+    assert_eq!(row("all")["shift_m"], 0.0);
+    let shift = row("no-collisions")["shift_m"].as_f64().unwrap();
+    assert!((0.0..1e-2).contains(&shift), "{shift}");
+    assert!(row("fluid-only")["shift_m"].is_null());
+    assert_eq!(
+        &std::fs::read(dir.join("effects.png")).unwrap()[..4],
+        b"\x89PNG"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 

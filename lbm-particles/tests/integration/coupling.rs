@@ -360,7 +360,7 @@ fn the_non_equilibrium_refill_carries_the_stress_of_the_fluid_beside() {
 /// A disk made to fall across the streamlines of a shear flow still turns at -G/2: in Stokes flow
 /// a circle's translation and rotation decouple (here V d / nu = 0.64; it falls 16 cells, two
 /// radii, in 4000 steps). Measured 0.991 interpolated, 1.024 halfway; within 5%. The conduit's
-/// falling disks turn the wrong way (README, "The paper's case: validity") at Re ~ 1000, not here.
+/// falling disks turn the wrong way (docs/validity.md) at Re ~ 1000, not here.
 #[test]
 fn a_disk_falling_across_shear_turns_at_half_the_shear_rate() {
     for surface in [SurfaceRule::Interpolated, SurfaceRule::Halfway] {
