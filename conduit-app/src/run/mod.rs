@@ -726,10 +726,9 @@ impl Run {
     }
 
     /// Writes each model's `.pvd` series in `out/fields` from the frames written so far.
+    /// Only frames present in `out` are listed: a run resumed into another folder starts its
+    /// series at the checkpoint.
     fn write_collections(&self, out: &Path) -> Result<()> {
-        if self.outcome.fields.is_empty() {
-            return Ok(());
-        }
         let kept: Vec<String> = self
             .outcome
             .fields
@@ -737,6 +736,9 @@ impl Run {
             .filter(|f| out.join(f).exists())
             .cloned()
             .collect();
+        if kept.is_empty() {
+            return Ok(());
+        }
         output::write_collections(
             &out.join("fields"),
             &self.outcome.models,

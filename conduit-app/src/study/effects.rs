@@ -256,7 +256,7 @@ pub fn draw(path: &Path, rows: &[EffectRow]) -> Result<()> {
     use plotters::prelude::*;
     crate::canvas::register_font();
     let err = |e: &dyn std::fmt::Display| anyhow::anyhow!("cannot draw {}: {e}", path.display());
-    let root = crate::canvas::Canvas::new(path, (1300, 120 + 44 * rows.len().max(1) as u32))
+    let root = crate::canvas::Canvas::new(path, (1400, 120 + 44 * rows.len().max(1) as u32))
         .into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(&e))?;
     let root = root
@@ -267,7 +267,16 @@ pub fn draw(path: &Path, rows: &[EffectRow]) -> Result<()> {
         .map_err(|e| err(&e))?;
     let per_step = |r: &EffectRow| 1e3 * r.wall_seconds / r.steps.max(1) as f64;
     let all = rows.first().map(per_step).unwrap_or(1.0);
-    let names: Vec<String> = rows.iter().map(|r| r.switched_off.clone()).collect();
+    let names: Vec<String> = rows
+        .iter()
+        .map(|r| {
+            if r.stable {
+                r.switched_off.clone()
+            } else {
+                format!("{} (stopped at step {})", r.switched_off, r.steps)
+            }
+        })
+        .collect();
     let n = rows.len() as f64;
     let panels = root.split_evenly((1, 2));
     type Measure = Box<dyn Fn(&EffectRow) -> f64>;
@@ -292,7 +301,7 @@ pub fn draw(path: &Path, rows: &[EffectRow]) -> Result<()> {
         let mut chart = ChartBuilder::on(panel)
             .margin(12)
             .x_label_area_size(44)
-            .y_label_area_size(if k == 0 { 250 } else { 10 })
+            .y_label_area_size(if k == 0 { 330 } else { 10 })
             .build_cartesian_2d(0.0..hi, -0.5..n - 0.5)
             .map_err(|e| err(&e))?;
         let names = names.clone();

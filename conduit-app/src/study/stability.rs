@@ -396,17 +396,22 @@ pub fn draw(path: &Path, case: StabilityCase, rows: &[StabilityRow]) -> Result<(
     operators.dedup();
     let columns = operators.len().clamp(1, 2);
     let lines = operators.len().div_ceil(columns).max(1);
-    let size = ((560 * columns as u32).max(1120), 420 * lines as u32 + 60);
+    let size = ((560 * columns as u32).max(1120), 420 * lines as u32 + 84);
     let root = crate::canvas::Canvas::new(path, size).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(&e))?;
-    let (parameter, label) = case.parameter();
+    let (_, label) = case.parameter();
     let title = format!(
-        "Stability map, {}: filled = healthy (label: {}), hollow = healthy but failed its check, x = diverged (label: step)",
-        case.name(),
-        case.metric()
+        "Stability map, {}: filled disc = healthy, hollow = healthy but failed its check, x = diverged",
+        case.name()
+    );
+    let legend = format!(
+        "labels: the error where healthy, {}; the step where diverged",
+        super::plot::metric_label(case.metric())
     );
     let root = root
-        .titled(&title, ("sans-serif", 15))
+        .titled(&title, ("sans-serif", 16))
+        .map_err(|e| err(&e))?
+        .titled(&legend, ("sans-serif", 14))
         .map_err(|e| err(&e))?;
     if rows.is_empty() {
         root.present().map_err(|e| err(&e))?;
@@ -430,7 +435,7 @@ pub fn draw(path: &Path, case: StabilityCase, rows: &[StabilityRow]) -> Result<(
         chart
             .configure_mesh()
             .disable_mesh()
-            .x_desc(format!("{label} ({parameter})"))
+            .x_desc(format!("{label} (-)"))
             .y_desc("cells per side n")
             .x_labels(values.len())
             .y_labels(ns.len())

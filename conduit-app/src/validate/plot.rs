@@ -60,7 +60,7 @@ pub fn draw(path: &Path, title: &str, panels: &[Panel]) -> Result<()> {
     register_font();
     let err = |e: &dyn std::fmt::Display| anyhow!("cannot draw {}: {e}", path.display());
     let columns = panels.len().max(1);
-    let root = Canvas::new(path, (640 * columns as u32, 560)).into_drawing_area();
+    let root = Canvas::new(path, ((640 * columns as u32).max(960), 560)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(&e))?;
     let root = root
         .titled(title, ("sans-serif", 20))
@@ -75,6 +75,8 @@ pub fn draw(path: &Path, title: &str, panels: &[Panel]) -> Result<()> {
         };
         let (x0, x1) = padded(all().map(|p| p.0));
         let (y0, y1) = padded(all().map(|p| p.1));
+        // Headroom above the data for the legend (upper left).
+        let y1 = y1 + 0.22 * (y1 - y0);
         let mut chart = ChartBuilder::on(area)
             .caption(&panel.title, ("sans-serif", 17))
             .margin(14)
@@ -102,6 +104,12 @@ pub fn draw(path: &Path, title: &str, panels: &[Panel]) -> Result<()> {
                 .legend(move |(x, y)| {
                     PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
                 });
+            // A curve of a few points (a convergence series) shows where its points are.
+            if s.points.len() <= 24 {
+                chart
+                    .draw_series(s.points.iter().map(|&p| Circle::new(p, 3, colour.filled())))
+                    .map_err(|e| err(&e))?;
+            }
         }
         for (k, s) in panel.markers.iter().enumerate() {
             let colour = if panel.markers.len() == 1 {

@@ -230,6 +230,10 @@ pub struct Args {
     /// where that takes millions): the error is then reported, and only stability judged.
     #[arg(long, value_parser = super::steps, conflicts_with = "convergence", allow_negative_numbers = true)]
     pub steps: Option<u64>,
+    /// With `--convergence`: write `convergence.csv` (`n,l2_velocity`) and `convergence.png`
+    /// (the error against n on log-log axes, with the second-order slope) here.
+    #[arg(long)]
+    pub out: Option<std::path::PathBuf>,
     /// Operator options.
     #[command(flatten)]
     pub op: OperatorArgs,
@@ -243,9 +247,53 @@ impl Default for Args {
             tau: DEFAULT_TAU,
             convergence: false,
             steps: None,
+            out: None,
             op: OperatorArgs::default(),
         }
     }
+}
+
+/// `convergence.csv` and `convergence.png`: the error of each run against n, with the
+/// second-order slope through the coarsest point.
+fn write_convergence(dir: &std::path::Path, runs: &[TgRun], series: &str) -> Result<()> {
+    use super::plot::{Panel, Series};
+    use anyhow::Context;
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let mut text = String::from("n,l2_velocity\n");
+    for r in runs {
+        text.push_str(&format!("{},{:e}\n", r.n, r.l2_velocity));
+    }
+    let path = dir.join("convergence.csv");
+    std::fs::write(&path, text).with_context(|| format!("cannot write {}", path.display()))?;
+    // log10 on both axes, so that slopes read directly.
+    let log = |n: usize, e: f64| ((n as f64).log10(), e.log10());
+    let first = &runs[0];
+    let slope: Vec<(f64, f64)> = runs
+        .iter()
+        .map(|r| {
+            log(
+                r.n,
+                first.l2_velocity * (first.n as f64 / r.n as f64).powi(2),
+            )
+        })
+        .collect();
+    super::plot::draw(
+        &dir.join("convergence.png"),
+        "Taylor-Green vortex: grid convergence against the analytical solution",
+        &[Panel {
+            title: series.into(),
+            x_label: "log10 n (cells per side)".into(),
+            y_label: "log10 of the relative L2 velocity error (-)".into(),
+            lines: vec![
+                Series::new(
+                    "lbm-rs",
+                    runs.iter().map(|r| log(r.n, r.l2_velocity)).collect(),
+                ),
+                Series::new("second order, error ~ n^-2", slope),
+            ],
+            markers: Vec::new(),
+        }],
+    )
 }
 
 /// `conduit validate taylor-green`.
@@ -270,6 +318,9 @@ pub fn execute(a: &Args) -> Result<Report> {
             a.n
         );
     }
+    if a.out.is_some() && !a.convergence {
+        bail!("--out: taylor-green writes its convergence plot with --convergence only");
+    }
     let mut runs = Vec::new();
     for &n in &ns {
         let job = TaylorGreen {
@@ -278,6 +329,16 @@ pub fn execute(a: &Args) -> Result<Report> {
             steps: a.steps,
         };
         runs.push(dispatch(a.lattice, a.op.precision, sp, job)?);
+    }
+    if let Some(dir) = &a.out {
+        let series = format!(
+            "{}, {}, {}, tau = {}",
+            a.lattice.name(),
+            a.op.operator().name(),
+            a.op.precision.name(),
+            a.tau
+        );
+        write_convergence(dir, &runs, &series)?;
     }
     let mut report = report(&runs, a.convergence, |n| (n as f64).powi(dim as i32));
     if a.steps.is_some() {

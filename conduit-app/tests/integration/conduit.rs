@@ -403,12 +403,15 @@ fn resume_after_a_checkpoint_is_bit_for_bit() {
         "fields/resolved_00000300.vti",
         "fields/explicit_00000300.vti",
         "fields/resolved_disks_00000300.vtp",
-        "fields/explicit.pvd",
     ] {
         let a = std::fs::read(whole.join(file)).unwrap();
         let b = std::fs::read(resumed.join(file)).unwrap();
         assert!(a == b, "{file} differs after resume");
     }
+    // Resumed into another folder, the series lists the frames written there.
+    let pvd = std::fs::read_to_string(resumed.join("fields/explicit.pvd")).unwrap();
+    assert!(pvd.contains("file=\"explicit_00000300.vti\""), "{pvd}");
+    assert!(!pvd.contains("explicit_00000000.vti"), "{pvd}");
     // A corrupt checkpoint is an error, not a panic.
     let bad = dir.join("bad.ckpt");
     std::fs::write(&bad, b"not a checkpoint").unwrap();
