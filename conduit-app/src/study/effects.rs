@@ -340,41 +340,45 @@ pub fn draw(path: &Path, rows: &[EffectRow]) -> Result<()> {
     Ok(())
 }
 
-/// The rows of an `effects.csv` written by [`write_csv`] (older files without `shift_m` read
-/// as NaN there); errors name the file and line.
+/// The rows of an `effects.csv` written by [`write_csv`] (files written before `shift_m`
+/// existed read as NaN there); errors name the file and line.
 pub fn read_csv(path: &Path) -> Result<Vec<EffectRow>> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let mut rows = Vec::new();
-    for (i, line) in text.lines().enumerate().skip(1) {
-        if line.trim().is_empty() {
-            continue;
-        }
-        let f: Vec<&str> = line.split(',').collect();
-        let bad = |what: &str| anyhow::anyhow!("{}: line {}: {what}", path.display(), i + 1);
-        if f.len() < 11 {
-            return Err(bad("expected at least 11 comma-separated fields"));
-        }
-        let num = |k: usize| f[k].parse::<f64>().map_err(|_| bad("a number expected"));
-        rows.push(EffectRow {
-            variant: f[0].into(),
-            switched_off: f[1].into(),
-            models: f[2].split('+').map(String::from).collect(),
-            steps: f[3].parse().map_err(|_| bad("steps must be a count"))?,
-            stable: f[4]
-                .parse()
-                .map_err(|_| bad("stable must be true or false"))?,
-            may_stop: String::new(),
-            wall_seconds: num(5)?,
-            phases: Phases {
-                fluid: num(6)?,
-                boundaries: num(7)?,
-                particles: num(8)?,
-                collisions: num(9)?,
-                output: num(10)?,
-            },
-            shift_m: if f.len() > 11 { num(11)? } else { f64::NAN },
-        });
-    }
-    Ok(rows)
+    use super::{field, read_rows};
+    let older = CSV_HEADER.trim_end_matches(",shift_m");
+    let first = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read {}", path.display()))?
+        .lines()
+        .next()
+        .map(|l| l.trim().to_string());
+    let rows = if first.as_deref() == Some(older) {
+        read_rows(path, older, 11..=11)?
+    } else {
+        read_rows(path, CSV_HEADER, 12..=12)?
+    };
+    rows.into_iter()
+        .map(|(line, f)| {
+            let get = |k: usize, column: &str| field::<f64>(path, line, &f, k, column);
+            Ok(EffectRow {
+                variant: f[0].clone(),
+                switched_off: f[1].clone(),
+                models: f[2].split('+').map(String::from).collect(),
+                steps: field(path, line, &f, 3, "steps")?,
+                stable: field(path, line, &f, 4, "stable")?,
+                may_stop: String::new(),
+                wall_seconds: get(5, "wall_seconds")?,
+                phases: Phases {
+                    fluid: get(6, "fluid_s")?,
+                    boundaries: get(7, "boundaries_s")?,
+                    particles: get(8, "particles_s")?,
+                    collisions: get(9, "collisions_s")?,
+                    output: get(10, "output_s")?,
+                },
+                shift_m: if f.len() > 11 {
+                    get(11, "shift_m")?
+                } else {
+                    f64::NAN
+                },
+            })
+        })
+        .collect()
 }

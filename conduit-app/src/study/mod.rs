@@ -277,44 +277,79 @@ pub fn markdown(title: &str, rows: &[Row], fits: &[SeriesFit]) -> String {
     s
 }
 
-/// The rows of a `study.csv` written by [`write_csv`]; errors name the file and line.
-pub fn read_csv(path: &Path) -> Result<Vec<Row>> {
+/// The data lines of the CSV at `path` whose first line is `header`, each split into its
+/// `fields` comma-separated fields, with its line number; errors name the file and line.
+pub(crate) fn read_rows(
+    path: &Path,
+    header: &str,
+    fields: std::ops::RangeInclusive<usize>,
+) -> Result<Vec<(usize, Vec<String>)>> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
     let mut lines = text.lines().enumerate();
     match lines.next() {
-        Some((_, h)) if h.trim() == CSV_HEADER => {}
+        Some((_, h)) if h.trim() == header => {}
         _ => anyhow::bail!(
-            "{}: line 1: not a study.csv (expected the header {CSV_HEADER})",
+            "{}: line 1: not the expected CSV (its header must be {header})",
             path.display()
         ),
     }
     let mut rows = Vec::new();
     for (i, line) in lines.filter(|(_, l)| !l.trim().is_empty()) {
-        let f: Vec<&str> = line.split(',').collect();
-        let bad =
-            |what: &str| anyhow::anyhow!("{}: line {}: {what} in `{line}`", path.display(), i + 1);
-        if f.len() != 11 {
-            return Err(bad("expected 11 comma-separated fields"));
+        let f: Vec<String> = line.split(',').map(String::from).collect();
+        if !fields.contains(&f.len()) {
+            anyhow::bail!(
+                "{}: line {}: {} fields where {}-{} are expected, in `{line}`",
+                path.display(),
+                i + 1,
+                f.len(),
+                fields.start(),
+                fields.end()
+            );
         }
-        let num = |k: usize| f[k].parse::<f64>().map_err(|_| bad("a number expected"));
-        rows.push(Row {
-            case: f[0].into(),
-            lattice: f[1].into(),
-            operator: f[2].into(),
-            precision: f[3].into(),
-            n: f[4].parse().map_err(|_| bad("n must be a count"))?,
-            steps: f[5].parse().map_err(|_| bad("steps must be a count"))?,
-            wall_seconds: num(6)?,
-            mlups: num(7)?,
-            error_metric: f[8].into(),
-            error: num(9)?,
-            stable: f[10]
-                .parse()
-                .map_err(|_| bad("stable must be true or false"))?,
-        });
+        rows.push((i + 1, f));
     }
     Ok(rows)
+}
+
+/// A field of line `line` of `path` parsed as `T`; the error names the file, line and column.
+pub(crate) fn field<T: std::str::FromStr>(
+    path: &Path,
+    line: usize,
+    fields: &[String],
+    k: usize,
+    column: &str,
+) -> Result<T> {
+    fields[k].parse().map_err(|_| {
+        anyhow::anyhow!(
+            "{}: line {line}: column {column} = `{}` is not a valid value",
+            path.display(),
+            fields[k]
+        )
+    })
+}
+
+/// The rows of a `study.csv` written by [`write_csv`]; errors name the file and line.
+pub fn read_csv(path: &Path) -> Result<Vec<Row>> {
+    read_rows(path, CSV_HEADER, 11..=11)?
+        .into_iter()
+        .map(|(line, f)| {
+            let get = |k: usize, column: &str| field::<f64>(path, line, &f, k, column);
+            Ok(Row {
+                case: f[0].clone(),
+                lattice: f[1].clone(),
+                operator: f[2].clone(),
+                precision: f[3].clone(),
+                n: field(path, line, &f, 4, "n")?,
+                steps: field(path, line, &f, 5, "steps")?,
+                wall_seconds: get(6, "wall_seconds")?,
+                mlups: get(7, "mlups")?,
+                error_metric: f[8].clone(),
+                error: get(9, "error")?,
+                stable: field(path, line, &f, 10, "stable")?,
+            })
+        })
+        .collect()
 }
 
 /// The plot title of a study of `case` (the cavity names its Reynolds number).
@@ -708,6 +743,30 @@ mod tests {
             error,
             stable: true,
         }
+    }
+
+    /// `--replot` reads back what the study wrote: the same rows (values chosen exact in the
+    /// CSV's precision), and a damaged line is named with its number and column.
+    #[test]
+    fn study_csv_reads_back_and_names_a_bad_line() {
+        let dir = std::env::temp_dir().join(format!("conduit-readback-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("study.csv");
+        let mut rows = vec![
+            row("bgk", "f64", 16, 1.5, 0.0125),
+            row("trt", "f32", 32, 0.25, f64::NAN),
+        ];
+        rows[1].stable = false;
+        write_csv(&path, &rows).unwrap();
+        let back = read_csv(&path).unwrap();
+        assert_eq!(back.len(), 2);
+        assert_eq!(back[0], rows[0]);
+        assert!(back[1].error.is_nan() && !back[1].stable && back[1].n == 32);
+        let text = std::fs::read_to_string(&path).unwrap();
+        std::fs::write(&path, text.replacen(",16,", ",sixteen,", 1)).unwrap();
+        let e = read_csv(&path).unwrap_err().to_string();
+        assert!(e.contains("line 2") && e.contains("column n"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

@@ -259,52 +259,31 @@ pub fn write_csv(path: &Path, rows: &[StabilityRow]) -> Result<()> {
 
 /// The rows of a `stability.csv` written by [`write_csv`]; errors name the file and line.
 pub fn read_csv(path: &Path) -> Result<Vec<StabilityRow>> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let mut lines = text.lines().enumerate();
-    match lines.next() {
-        Some((_, h)) if h.trim() == CSV_HEADER => {}
-        _ => anyhow::bail!(
-            "{}: line 1: not a stability.csv (expected the header {CSV_HEADER})",
-            path.display()
-        ),
-    }
-    let mut rows = Vec::new();
-    for (i, line) in lines.filter(|(_, l)| !l.trim().is_empty()) {
-        let f: Vec<&str> = line.split(',').collect();
-        let bad =
-            |what: &str| anyhow::anyhow!("{}: line {}: {what} in `{line}`", path.display(), i + 1);
-        if f.len() != 13 {
-            return Err(bad("expected 13 comma-separated fields"));
-        }
-        let num = |k: usize| f[k].parse::<f64>().map_err(|_| bad("a number expected"));
-        let flag = |k: usize| {
-            f[k].parse::<bool>()
-                .map_err(|_| bad("true or false expected"))
-        };
-        rows.push(StabilityRow {
-            case: f[0].into(),
-            operator: f[1].into(),
-            n: f[2].parse().map_err(|_| bad("n must be a count"))?,
-            parameter: f[3].into(),
-            value: num(4)?,
-            tau: num(5)?,
-            steps: f[6].parse().map_err(|_| bad("steps must be a count"))?,
-            wall_seconds: num(7)?,
-            stable: flag(8)?,
-            diverged_at_step: match f[9] {
-                "" => None,
-                s => Some(
-                    s.parse()
-                        .map_err(|_| bad("the diverging step must be a count"))?,
-                ),
-            },
-            error_metric: f[10].into(),
-            error: num(11)?,
-            passed: flag(12)?,
-        });
-    }
-    Ok(rows)
+    use super::{field, read_rows};
+    read_rows(path, CSV_HEADER, 13..=13)?
+        .into_iter()
+        .map(|(line, f)| {
+            let get = |k: usize, column: &str| field::<f64>(path, line, &f, k, column);
+            Ok(StabilityRow {
+                case: f[0].clone(),
+                operator: f[1].clone(),
+                n: field(path, line, &f, 2, "n")?,
+                parameter: f[3].clone(),
+                value: get(4, "value")?,
+                tau: get(5, "tau")?,
+                steps: field(path, line, &f, 6, "steps")?,
+                wall_seconds: get(7, "wall_seconds")?,
+                stable: field(path, line, &f, 8, "stable")?,
+                diverged_at_step: match f[9].as_str() {
+                    "" => None,
+                    _ => Some(field(path, line, &f, 9, "diverged_at_step")?),
+                },
+                error_metric: f[10].clone(),
+                error: get(11, "error")?,
+                passed: field(path, line, &f, 12, "passed")?,
+            })
+        })
+        .collect()
 }
 
 /// The map's axes: the distinct resolutions and swept values, ascending.
