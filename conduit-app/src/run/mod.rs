@@ -231,7 +231,7 @@ fn near_disk(disks: &[Disk], cell: [usize; 3], dx: f64) -> Option<String> {
 fn health_advice(operator: OperatorArg, disk_limit: bool, derived: &Derived) -> String {
     match operator {
         OperatorArg::Entropic | OperatorArg::Kbc if disk_limit => format!(
-            "; this scene already uses an entropic operator and the resolved disk coupling is the weak point: a disk that lands or closes a gap squeezes the fluid by a pressure the lattice holds as a density change (docs/validity.md), so a lower lattice.lattice_velocity (now {:.3}; half of it takes twice the steps) may help, raising lattice.cells_across (now {}) may not; particles.force_models = [\"explicit\"] avoids the resolved coupling",
+            "; this scene already uses an entropic operator and the resolved disk coupling is the weak point: a disk that lands or closes a gap squeezes the fluid by a pressure the lattice holds as a density change (docs/validity.md), so a lower lattice.lattice_velocity (now {:.3}; half of it takes twice the steps) may help, raising lattice.cells_across (now {}) may not help; particles.force_models = [\"explicit\"] avoids the resolved coupling",
             derived.mach / 3f64.sqrt(),
             derived.ny
         ),
