@@ -36,16 +36,32 @@ pub enum WallRule {
     Interpolated,
 }
 
+/// A population of a cell as [`Populations::index`] takes it: direction, halo x, line. Kept
+/// logical, not as a storage index, since in-place streaming moves values between steps.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Site {
+    i: usize,
+    xt: usize,
+    r: usize,
+}
+
+impl Site {
+    #[inline]
+    fn index<L: Lattice, T: Real>(self, f: &Populations<L, T>) -> usize {
+        f.index(self.i, self.xt, self.r)
+    }
+}
+
 #[derive(Clone, Copy, Debug)]
 struct Link {
-    /// Index of f*_q at the fluid node.
-    from: usize,
+    /// f*_q at the fluid node.
+    from: Site,
     /// Second population of the interpolation (equal to `from` for halfway links).
-    second: usize,
+    second: Site,
     /// Weights of `from` and `second`, and the factor of the moving-wall term.
     weights: [f64; 3],
-    /// Index of the solid node's slot opp(q) that the fluid node pulls.
-    ghost: usize,
+    /// The solid node's slot opp(q) that the fluid node pulls.
+    ghost: Site,
     /// Direction from the fluid node into the solid.
     q: u8,
     /// Halfway point of the link, lattice coordinates.
@@ -114,16 +130,20 @@ impl<T: Real> Obstacle<T> {
                         let g2 = populations.grid();
                         let ht = [0, 1, 2].map(|a| (s[a] + 1) as usize);
                         let zt = if L::D == 3 { ht[2] } else { 0 };
-                        let from = populations.index(q, x + 1, g2.line(y, z));
+                        let from = Site {
+                            i: q,
+                            xt: x + 1,
+                            r: g2.line(y, z),
+                        };
                         links.push(Link {
                             from,
                             second: from,
                             weights: [1.0, 0.0, 1.0],
-                            ghost: populations.index(
-                                L::OPPOSITE[q],
-                                ht[0],
-                                g2.line_total(ht[1], zt),
-                            ),
+                            ghost: Site {
+                                i: L::OPPOSITE[q],
+                                xt: ht[0],
+                                r: g2.line_total(ht[1], zt),
+                            },
                             q: q as u8,
                             midpoint: [
                                 x as f64 + 0.5 + 0.5 * c[0] as f64,
@@ -155,8 +175,6 @@ impl<T: Real> Obstacle<T> {
     ) -> Self {
         let g = *populations.grid();
         let n = [g.nx() as i64, g.ny() as i64, g.nz() as i64];
-        let stride_of =
-            |i: usize| populations.index(i, 1, 0) as i64 - populations.index(0, 1, 0) as i64;
         for link in &mut self.links {
             let q = link.q as usize;
             let c = L::C[q].map(|v| v as f64);
@@ -173,13 +191,18 @@ impl<T: Real> Obstacle<T> {
                 if !inside || !flags.is_fluid(cell[0] as usize, cell[1] as usize, z) {
                     continue;
                 }
-                link.second =
-                    populations.index(q, cell[0] as usize + 1, g.line(cell[1] as usize, z));
+                link.second = Site {
+                    i: q,
+                    xt: cell[0] as usize + 1,
+                    r: g.line(cell[1] as usize, z),
+                };
                 link.weights = [2.0 * delta, 1.0 - 2.0 * delta, 1.0];
             } else {
                 // f*_opp(q) at the fluid node: same cell, population opp(q).
-                let shift = stride_of(L::OPPOSITE[q]) - stride_of(q);
-                link.second = (link.from as i64 + shift) as usize;
+                link.second = Site {
+                    i: L::OPPOSITE[q],
+                    ..link.from
+                };
                 link.weights = [
                     1.0 / (2.0 * delta),
                     (2.0 * delta - 1.0) / (2.0 * delta),
@@ -230,16 +253,21 @@ impl<T: Real> Obstacle<T> {
         let u_w: [f64; 3] = self.wall_velocity.map(|v| v.f64());
         let mut force = [0.0; 3];
         let mut torque = [0.0; 3];
-        let data = f.data_mut();
         for link in &self.links {
             let q = link.q as usize;
             let c = L::C[q].map(|v| v as f64);
             let cu: f64 = (0..3).map(|a| c[a] * u_w[a]).sum();
-            let outgoing = data[link.from].f64();
+            let (from, second, ghost) = (
+                link.from.index(f),
+                link.second.index(f),
+                link.ghost.index(f),
+            );
+            let data = f.data_mut();
+            let outgoing = data[from].f64();
             let [w_from, w_second, w_wall] = link.weights;
-            let bounced = w_from * outgoing + w_second * data[link.second].f64()
+            let bounced = w_from * outgoing + w_second * data[second].f64()
                 - w_wall * 2.0 * L::W[q] * cu / L::CS2;
-            data[link.ghost] = T::c(bounced);
+            data[ghost] = T::c(bounced);
             let df: [f64; 3] = match self.exchange {
                 MomentumExchange::Ladd => c.map(|ca| (outgoing + bounced) * ca),
                 MomentumExchange::GalileanInvariant => {

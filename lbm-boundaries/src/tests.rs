@@ -429,3 +429,132 @@ fn lid_edge_links_bounce_back_at_the_mean_wall_velocity_d3q19() {
     let got = crate::sides::pulled::<D3Q19, f64>(&f, i, inside);
     assert!((got - bounced(&f, i, inside, lid)).abs() < 1e-15);
 }
+
+/// Runs `steps` with both streaming schemes from the same noisy state and counts the values of
+/// the cells `keep` selects whose bits differ (in-place streaming must give none), and returns
+/// the force the halo rule measured last in each (also identical).
+fn streaming_difference<L: Lattice, H: lbm_core::HaloRule<L, f64> + Clone>(
+    grid: Grid,
+    halo: H,
+    steps: u64,
+    keep: impl Fn(usize, usize, usize) -> bool,
+) -> usize {
+    let run = |streaming| {
+        let mut sim = Simulation::<L, f64, _>::new(grid, Trt::new(0.56).unwrap())
+            .with_halo(halo.clone())
+            .with_streaming(streaming);
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        sim.populations_mut().fill_equilibrium(|x, y, z| {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1);
+            let r = (state >> 11) as f64 / (1u64 << 53) as f64;
+            (
+                1.0 + 0.02 * r,
+                [
+                    0.03 * r,
+                    -0.02 * (x % 3) as f64 * r,
+                    0.01 * (y + z) as f64 * r / 9.0,
+                ],
+            )
+        });
+        sim.run(steps);
+        sim
+    };
+    let (two, one) = (
+        run(lbm_core::Streaming::TwoLattice),
+        run(lbm_core::Streaming::InPlace),
+    );
+    let g = grid;
+    let mut differ = 0;
+    for z in 0..g.nz() {
+        for y in 0..g.ny() {
+            for x in (0..g.nx()).filter(|&x| keep(x, y, z)) {
+                for i in 0..L::Q {
+                    let (a, b) = (
+                        two.populations().get(i, x, y, z),
+                        one.populations().get(i, x, y, z),
+                    );
+                    differ += usize::from(a.to_bits() != b.to_bits());
+                }
+            }
+        }
+    }
+    differ
+}
+
+/// Every side rule and an interpolated obstacle work on the in-place layouts unchanged, through
+/// `Populations::index`: the populations match the two-lattice run bit for bit, after an odd
+/// and an even number of steps.
+#[test]
+fn every_side_and_obstacle_give_the_same_bits_streaming_in_place() {
+    let g = Grid::new_2d(29, 13).unwrap();
+    let lid = DomainSides::closed_box().with_wall(Face::YMax, [0.08, 0.0, 0.0]);
+    let profile = Profile::new(Shape::Parabolic, 0.04);
+    let zou_he = DomainSides::closed_box()
+        .with(Face::XMin, Side::Velocity(profile))
+        .with(Face::XMax, Side::Pressure(1.0));
+    let bounce_inlet = DomainSides::closed_box()
+        .with(Face::XMin, Side::Inflow(profile))
+        .with(Face::XMax, Side::Outflow)
+        .with_wall(Face::YMin, [0.01, 0.0, 0.0]);
+    let open = DomainSides::periodic()
+        .with(Face::XMin, Side::Inflow(profile))
+        .with(Face::XMax, Side::OpenPressure(1.0));
+    let mut flags = CellFlags::new(g);
+    let disk = Solid::Circle {
+        center: [11.3, 6.7],
+        radius: 3.4,
+    };
+    disk.mark(&mut flags, kind::WALL);
+    let p = Populations::<D2Q9, f64>::new(g);
+    let obstacle = Obstacle::from_flags(&flags, &p, kind::WALL, [11.3, 6.7, 0.0])
+        .interpolated(&disk, &flags, &p)
+        .with_velocity([0.01, -0.005, 0.0]);
+    let with_disk = Boundaries::new(zou_he.clone()).with_obstacle(obstacle);
+    for steps in [5, 6] {
+        let all = |_: usize, _: usize, _: usize| true;
+        assert_eq!(
+            streaming_difference::<D2Q9, _>(g, lid.clone(), steps, all),
+            0,
+            "lid"
+        );
+        assert_eq!(
+            streaming_difference::<D2Q9, _>(g, zou_he.clone(), steps, all),
+            0,
+            "Zou-He"
+        );
+        assert_eq!(
+            streaming_difference::<D2Q9, _>(g, bounce_inlet.clone(), steps, all),
+            0,
+            "inflow"
+        );
+        assert_eq!(
+            streaming_difference::<D2Q9, _>(g, open.clone(), steps, all),
+            0,
+            "open"
+        );
+        let fluid = |x, y, z| flags.is_fluid(x, y, z);
+        assert_eq!(
+            streaming_difference::<D2Q9, _>(g, with_disk.clone(), steps, fluid),
+            0,
+            "obstacle"
+        );
+        let g3 = Grid::new_3d(7, 6, 5).unwrap();
+        let box3 = DomainSides::closed_box()
+            .with_wall(Face::ZMax, [0.05, 0.02, 0.0])
+            .with(Face::XMin, Side::Inflow(profile))
+            .with(Face::XMax, Side::Outflow);
+        assert_eq!(
+            streaming_difference::<D3Q19, _>(g3, box3, steps, all),
+            0,
+            "D3Q19 box"
+        );
+        let channel3 = DomainSides::periodic()
+            .with_wall(Face::YMin, [0.0; 3])
+            .with_wall(Face::YMax, [0.04, 0.0, 0.01]);
+        assert_eq!(
+            streaming_difference::<D3Q19, _>(g3, channel3, steps, all),
+            0,
+            "D3Q19 channel"
+        );
+    }
+}

@@ -1,4 +1,9 @@
 //! Structure-of-arrays population storage with a one-cell halo.
+//!
+//! With in-place streaming the values of a cell do not always sit in that cell's own slots (see
+//! [`Layout`]); every accessor here, [`Populations::index`] first, maps the logical location
+//! (population i of cell x, post-collision) to where the current layout keeps it, so halo rules,
+//! health checks and output read and write the same logical state whatever the streaming.
 
 use core::marker::PhantomData;
 
@@ -17,7 +22,26 @@ pub struct Populations<L: Lattice, T: Real> {
     len: usize,
     /// Distance between consecutive population rows (a multiple of the 64-byte block).
     row_stride: usize,
+    layout: Layout,
     _lattice: PhantomData<L>,
+}
+
+/// Where the post-collision value f*_i of cell x is stored.
+///
+/// The two-lattice step always leaves [`Layout::Plain`]. The in-place (AA-pattern, Bailey et al.
+/// 2009) step alternates between the other two: its local step writes every cell's values back
+/// into the same cell with the directions swapped, its pushing step writes each value into the
+/// neighbour it streams to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum Layout {
+    /// f*_i of x in slot i of x.
+    #[default]
+    Plain,
+    /// f*_i of x in slot opp(i) of x (after an in-place local step).
+    Swapped,
+    /// f*_i of x in slot i of x + c_i (after an in-place pushing step).
+    Pushed,
 }
 
 /// Bytes of the alignment block: one AVX-512 vector, one cache line.
@@ -33,6 +57,7 @@ impl<L: Lattice, T: Real> Clone for Populations<L, T> {
     fn clone(&self) -> Self {
         let mut copy = Self::new(self.grid);
         copy.data_mut().copy_from_slice(self.data());
+        copy.layout = self.layout;
         copy
     }
 }
@@ -49,8 +74,10 @@ impl<L: Lattice, T: Real> Populations<L, T> {
         );
         // Row layout: [padding | left halo | nx interior cells | right halo | padding], with the
         // first interior cell on a 64-byte boundary so full SIMD blocks load and store aligned.
-        let block = (ALIGN_BYTES / core::mem::size_of::<T>()).max(1);
-        let row_stride = (block + grid.nx() + 1).next_multiple_of(block);
+        // At least one cell of padding after the right halo: the pushed layout keeps a halo
+        // value one cell beyond it (read and written by the periodic wraps, never used).
+        let block = (ALIGN_BYTES / core::mem::size_of::<T>()).max(2);
+        let row_stride = (block + grid.nx() + 2).next_multiple_of(block);
         let len = grid.lines() * L::Q * row_stride;
         // A lattice of a megabyte or more starts on a huge-page boundary and asks for huge pages:
         // with 4 KiB pages the physical pages, and so the L2 sets the rows fall in, change from
@@ -74,14 +101,26 @@ impl<L: Lattice, T: Real> Populations<L, T> {
             offset,
             len,
             row_stride,
+            layout: Layout::Plain,
             _lattice: PhantomData,
         }
+    }
+
+    /// Where the values currently sit (see [`Layout`]).
+    #[inline]
+    pub fn layout(&self) -> Layout {
+        self.layout
+    }
+
+    /// Declares that the values now sit in `layout`: for the in-place kernel, which moved them.
+    pub(crate) fn set_layout(&mut self, layout: Layout) {
+        self.layout = layout;
     }
 
     /// Index in a row of the halo coordinate `xt = 0` (the left halo cell).
     #[inline]
     fn row_start(&self) -> usize {
-        (ALIGN_BYTES / core::mem::size_of::<T>()).max(1) - 1
+        (ALIGN_BYTES / core::mem::size_of::<T>()).max(2) - 1
     }
 
     /// Distance between consecutive population rows.
@@ -108,10 +147,44 @@ impl<L: Lattice, T: Real> Populations<L, T> {
     }
 
     /// Index in [`Self::data`] of population `i` at halo coordinate `xt` (0 = left halo,
-    /// 1..=nx interior, nx + 1 right halo) on line `r`.
+    /// 1..=nx interior, nx + 1 right halo) on line `r`, in the current [`Layout`].
+    ///
+    /// Consecutive `xt` of one population and line are consecutive in memory in every layout,
+    /// so a row of values can be copied as a slice from the index of its first cell.
     #[inline]
     pub fn index(&self, i: usize, xt: usize, r: usize) -> usize {
+        match self.layout {
+            Layout::Plain => self.plain_index(i, xt, r),
+            Layout::Swapped => self.plain_index(L::OPPOSITE[i], xt, r),
+            Layout::Pushed => {
+                // x + c_i on line r + c_i: the value that was pushed there. A left-halo value
+                // with c_x = -1 sits in the padding before the row.
+                let c = L::C[i];
+                let line = (r as isize + self.grid.line_shift(c)) as usize;
+                debug_assert!(line < self.grid.lines(), "pushed location off the storage");
+                let x = (self.row_start() + xt) as isize + c[0] as isize;
+                (line * L::Q + i) * self.row_stride + x as usize
+            }
+        }
+    }
+
+    /// Index of slot `i` at `xt` on line `r` of the storage itself (the plain layout).
+    #[inline]
+    fn plain_index(&self, i: usize, xt: usize, r: usize) -> usize {
         (r * L::Q + i) * self.row_stride + self.row_start() + xt
+    }
+
+    /// Whether logical `(i, *, r)` lies on a storage line in the current layout (in the pushed
+    /// layout a halo line's outward populations do not: nothing ever streams there).
+    #[inline]
+    fn has_line(&self, i: usize, r: usize) -> bool {
+        match self.layout {
+            Layout::Pushed => {
+                let line = r as isize + self.grid.line_shift(L::C[i]);
+                (0..self.grid.lines() as isize).contains(&line)
+            }
+            _ => true,
+        }
     }
 
     /// All values, in line layout (padding included).
@@ -183,30 +256,87 @@ impl<L: Lattice, T: Real> Populations<L, T> {
     /// populations the pull reads there are copied (those with c_x = +1 on the left, -1 on the
     /// right).
     pub fn wrap_x(&mut self) {
-        let stride = self.row_stride;
-        let start = self.row_start();
         let nx = self.grid.nx();
-        let line_len = self.line_len();
-        for line in self.data_mut().chunks_exact_mut(line_len) {
-            for (i, row) in line.chunks_exact_mut(stride).enumerate() {
-                match L::C[i][0] {
-                    1 => row[start] = row[start + nx],
-                    -1 => row[start + nx + 1] = row[start + 1],
-                    _ => {}
+        for r in 0..self.grid.lines() {
+            for i in 0..L::Q {
+                let (from, to) = match L::C[i][0] {
+                    1 => (nx, 0),
+                    -1 => (1, nx + 1),
+                    _ => continue,
+                };
+                if !self.has_line(i, r) {
+                    continue;
                 }
+                let (from, to) = (self.index(i, from, r), self.index(i, to, r));
+                let data = self.data_mut();
+                data[to] = data[from];
             }
         }
     }
 
-    /// Copies rows `i` with `C[i][axis] == sign` from line `from` to line `to`.
+    /// Copies rows `i` with `C[i][axis] == sign` from line `from` to line `to`, halo cells
+    /// included.
     fn copy_rows(&mut self, from: usize, to: usize, axis: usize, sign: i32) {
-        let stride = self.row_stride;
-        let len = self.line_len();
-        let data = self.data_mut();
+        let cells = self.grid.nx_total();
         for i in (0..L::Q).filter(|&i| L::C[i][axis] == sign) {
-            let src = from * len + i * stride;
-            data.copy_within(src..src + stride, to * len + i * stride);
+            if !(self.has_line(i, from) && self.has_line(i, to)) {
+                continue;
+            }
+            let src = self.index(i, 0, from);
+            let dst = self.index(i, 0, to);
+            self.data_mut().copy_within(src..src + cells, dst);
         }
+    }
+
+    /// The values in the plain layout (f*_i of x in slot i of x), whatever the current one:
+    /// what a checkpoint stores, so that it restores into either streaming.
+    pub fn plain_data(&self) -> Vec<T> {
+        match self.layout {
+            Layout::Plain => self.data().to_vec(),
+            _ => {
+                let mut plain = vec![T::zero(); self.len];
+                let cells = self.grid.nx_total();
+                for r in 0..self.grid.lines() {
+                    for i in 0..L::Q {
+                        if !self.has_line(i, r) {
+                            continue;
+                        }
+                        let (src, dst) = (self.index(i, 0, r), self.plain_index(i, 0, r));
+                        plain[dst..dst + cells].copy_from_slice(&self.data()[src..src + cells]);
+                    }
+                }
+                plain
+            }
+        }
+    }
+
+    /// Replaces every value with `plain` (in the plain layout, as [`Self::plain_data`] gives
+    /// it); `None` if its length does not match this grid.
+    pub fn load_plain_data(&mut self, plain: &[T]) -> Option<()> {
+        if plain.len() != self.len {
+            return None;
+        }
+        self.data_mut().copy_from_slice(plain);
+        self.layout = Layout::Plain;
+        Some(())
+    }
+
+    /// Turns the plain layout into the swapped one (each cell's slots i and opp(i) exchanged):
+    /// the state an in-place local step leaves, from which an in-place pushing step starts.
+    pub(crate) fn swap_to_swapped(&mut self) {
+        debug_assert_eq!(self.layout, Layout::Plain);
+        let stride = self.row_stride;
+        let line_len = self.line_len();
+        for line in self.data_mut().chunks_exact_mut(line_len) {
+            for i in 0..L::Q {
+                let o = L::OPPOSITE[i];
+                if i < o {
+                    let (a, b) = line.split_at_mut(o * stride);
+                    a[i * stride..(i + 1) * stride].swap_with_slice(&mut b[..stride]);
+                }
+            }
+        }
+        self.layout = Layout::Swapped;
     }
 
     /// Periodic in y: fills the y halo lines with the opposite edge lines (after [`Self::wrap_x`],

@@ -8,21 +8,24 @@ use crate::halo::{HaloRule, Periodic};
 use crate::health::{self, HealthError, HealthReport};
 use crate::lattice::Lattice;
 use crate::moments::density_momentum;
-use crate::populations::Populations;
+use crate::populations::{Layout, Populations};
 use crate::real::Real;
-use crate::stream::{Kernel, stream_collide};
+use crate::stream::{Kernel, Streaming, stream_collide, stream_collide_in_place};
 
-/// Owns the two population buffers and the (monomorphised) pieces of a time step.
+/// Owns the population buffers (two, or one when streaming in place) and the (monomorphised)
+/// pieces of a time step.
 ///
 /// Absent pieces are zero-sized: [`NoForce`] and [`Periodic`] by default.
 #[derive(Clone, Debug)]
 pub struct Simulation<L: Lattice, T: Real, C, F = NoForce, H = Periodic> {
     f: Populations<L, T>,
-    scratch: Populations<L, T>,
+    /// The second buffer of two-lattice streaming, allocated at its first step.
+    scratch: Option<Populations<L, T>>,
     collision: C,
     force: F,
     halo: H,
     kernel: Kernel,
+    streaming: Streaming,
     time: u64,
 }
 
@@ -32,12 +35,13 @@ impl<L: Lattice, T: Real, C: Collision<L, T>> Simulation<L, T, C> {
         let mut f = Populations::new(grid);
         f.fill_equilibrium(|_, _, _| (T::one(), [T::zero(); 3]));
         Self {
-            scratch: f.clone(),
+            scratch: None,
             f,
             collision,
             force: NoForce,
             halo: Periodic,
             kernel: Kernel::default(),
+            streaming: Streaming::default(),
             time: 0,
         }
     }
@@ -60,6 +64,7 @@ where
             force,
             halo: self.halo,
             kernel: self.kernel,
+            streaming: self.streaming,
             time: self.time,
         }
     }
@@ -73,6 +78,7 @@ where
             force: self.force,
             halo,
             kernel: self.kernel,
+            streaming: self.streaming,
             time: self.time,
         }
     }
@@ -81,6 +87,27 @@ where
     pub fn with_kernel(mut self, kernel: Kernel) -> Self {
         self.kernel = kernel;
         self
+    }
+
+    /// Selects two-lattice or in-place streaming; the populations are the same bit for bit
+    /// either way, only their storage differs.
+    pub fn with_streaming(mut self, streaming: Streaming) -> Self {
+        if streaming == Streaming::TwoLattice && self.f.layout() != Layout::Plain {
+            let plain = self.f.plain_data();
+            self.f
+                .load_plain_data(&plain)
+                .expect("the plain data of the same grid");
+        }
+        if streaming == Streaming::InPlace {
+            self.scratch = None;
+        }
+        self.streaming = streaming;
+        self
+    }
+
+    /// The streaming scheme in use.
+    pub fn streaming(&self) -> Streaming {
+        self.streaming
     }
 
     /// The grid.
@@ -131,15 +158,22 @@ where
 
     /// One time step: halo rule, then fused stream + collide.
     pub fn step(&mut self) {
-        self.halo.fill(&mut self.f, self.time);
-        stream_collide(
-            &self.f,
-            &mut self.scratch,
-            &self.collision,
-            &self.force,
-            self.kernel,
-        );
-        core::mem::swap(&mut self.f, &mut self.scratch);
+        match self.streaming {
+            Streaming::TwoLattice => {
+                self.halo.fill(&mut self.f, self.time);
+                let grid = *self.f.grid();
+                let scratch = self.scratch.get_or_insert_with(|| Populations::new(grid));
+                stream_collide(&self.f, scratch, &self.collision, &self.force, self.kernel);
+                core::mem::swap(&mut self.f, scratch);
+            }
+            Streaming::InPlace => {
+                if self.f.layout() == Layout::Plain {
+                    self.f.swap_to_swapped();
+                }
+                self.halo.fill(&mut self.f, self.time);
+                stream_collide_in_place(&mut self.f, &self.collision, &self.force, self.kernel);
+            }
+        }
         self.time += 1;
     }
 

@@ -1,8 +1,20 @@
-//! The fused pull stream-and-collide step, parallel over lines, scalar or SIMD.
+//! The fused stream-and-collide step, parallel over lines, scalar or SIMD, two-lattice or in place.
 //!
-//! Every interior cell pulls f_i from its neighbour at x - c_i (the halo supplies neighbours beyond
-//! the edge), relaxes the pulled populations and writes them to the other buffer. Lines are
-//! independent, so the result does not depend on how rayon splits them between threads.
+//! Two lattices: every interior cell pulls f_i from its neighbour at x - c_i (the halo supplies
+//! neighbours beyond the edge), relaxes the pulled populations and writes them to the other
+//! buffer.
+//!
+//! In place (the AA pattern of Bailey, Myre, Walsh, Lilja & Saar 2009): one buffer, two kinds of
+//! step. The *local* step reads each cell's own slots, where the last pushing step left the
+//! streamed values, and writes the relaxed f*_i back into slot opp(i) of the same cell. The
+//! *pushing* step reads f_i from slot opp(i) of x - c_i (where the local step left f*_i of that
+//! cell) and writes f*_i into slot i of x + c_i. Each storage row (one population of one line) is
+//! read and written by one line of cells only, and each block of cells reads and writes the same
+//! positions of it, so lines run in parallel without sharing a row and no value is overwritten
+//! before it is read. The values are the same as the pull's, bit for bit; only where they sit
+//! differs ([`crate::populations::Layout`]).
+//!
+//! Lines are independent, so the result does not depend on how rayon splits them between threads.
 
 use rayon::prelude::*;
 
@@ -11,7 +23,7 @@ use crate::forcing::BodyForce;
 use crate::grid::Grid;
 use crate::lane::Lane;
 use crate::lattice::Lattice;
-use crate::populations::Populations;
+use crate::populations::{Layout, Populations};
 use crate::real::Real;
 
 /// Largest number of directions the kernel supports (D3Q27).
@@ -38,6 +50,132 @@ impl Kernel {
     }
 }
 
+/// How populations move between time steps.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum Streaming {
+    /// Pull from one buffer into another (twice the memory; writes allocate cache lines).
+    #[default]
+    TwoLattice,
+    /// One buffer, the AA pattern: local and pushing steps in turn (half the memory, and every
+    /// value is written where one was read).
+    InPlace,
+}
+
+impl Streaming {
+    /// Short name, `"two-lattice"` or `"in-place"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Streaming::TwoLattice => "two-lattice",
+            Streaming::InPlace => "in-place",
+        }
+    }
+
+    /// Buffers of populations the scheme holds.
+    pub fn buffers(self) -> usize {
+        match self {
+            Streaming::TwoLattice => 2,
+            Streaming::InPlace => 1,
+        }
+    }
+}
+
+/// Tasks of at least ~16k cells: small grids stay on one thread instead of paying for the split.
+fn min_lines(grid: &Grid) -> usize {
+    (16_384 / grid.nx()).max(1)
+}
+
+/// One in-place stream + collide of `f` (halo filled for its layout): a pushing step from the
+/// swapped layout, a local step from the pushed one. The plain layout must first become the
+/// swapped one (the simulation does it).
+pub fn stream_collide_in_place<L, T, C, F>(
+    f: &mut Populations<L, T>,
+    collision: &C,
+    force: &F,
+    kernel: Kernel,
+) where
+    L: Lattice,
+    T: Real,
+    C: Collision<L, T>,
+    F: BodyForce<T>,
+{
+    assert!(
+        L::Q <= MAX_Q,
+        "lattices with more than {MAX_Q} directions are not supported"
+    );
+    let grid = *f.grid();
+    let (stride, first) = (f.row_stride(), f.interior_start());
+    let level = fearless_simd::Level::new();
+    let layout = f.layout();
+    let min_lines = min_lines(&grid);
+    let run = |r: usize, rows: &mut [&mut [T]; MAX_Q], push: bool| {
+        let line = InPlaceLine {
+            grid: &grid,
+            r,
+            first,
+        };
+        match (kernel, push) {
+            (Kernel::Scalar, true) => {
+                line.run::<true, L, T, T, C, F>((), rows, 0, collision, force);
+            }
+            (Kernel::Scalar, false) => {
+                line.run::<false, L, T, T, C, F>((), rows, 0, collision, force);
+            }
+            (Kernel::Simd, true) => {
+                fearless_simd::dispatch!(level, simd => line.run_simd::<true, _, L, C, F, T>(simd, rows, collision, force));
+            }
+            (Kernel::Simd, false) => {
+                fearless_simd::dispatch!(level, simd => line.run_simd::<false, _, L, C, F, T>(simd, rows, collision, force));
+            }
+        }
+    };
+    match layout {
+        Layout::Pushed => {
+            // Local: a line's own rows, population i read from row i, f*_i written to row opp(i).
+            f.data_mut()
+                .par_chunks_mut(L::Q * stride)
+                .with_min_len(min_lines)
+                .enumerate()
+                .for_each(|(r, line)| {
+                    if !grid.is_interior_line(r) {
+                        return;
+                    }
+                    let mut rows: [&mut [T]; MAX_Q] = Default::default();
+                    for (slot, row) in rows.iter_mut().zip(line.chunks_exact_mut(stride)) {
+                        *slot = row;
+                    }
+                    run(r, &mut rows, false);
+                });
+            f.set_layout(Layout::Swapped);
+        }
+        Layout::Swapped => {
+            // Pushing: line r owns row j of line r + c_j for every j; it reads f_i from the row it
+            // owns for opp(i) (that of line r - c_i) and writes f*_i to the row it owns for i.
+            let mut all: Vec<Option<&mut [T]>> =
+                f.data_mut().chunks_exact_mut(stride).map(Some).collect();
+            let owned: Vec<(usize, [&mut [T]; MAX_Q])> = (0..grid.lines())
+                .filter(|&r| grid.is_interior_line(r))
+                .map(|r| {
+                    let mut rows: [&mut [T]; MAX_Q] = Default::default();
+                    for (j, slot) in rows.iter_mut().take(L::Q).enumerate() {
+                        let line = (r as isize + grid.line_shift(L::C[j])) as usize;
+                        *slot = all[line * L::Q + j]
+                            .take()
+                            .expect("each storage row belongs to one line of cells");
+                    }
+                    (r, rows)
+                })
+                .collect();
+            owned
+                .into_par_iter()
+                .with_min_len(min_lines)
+                .for_each(|(r, mut rows)| run(r, &mut rows, true));
+            f.set_layout(Layout::Pushed);
+        }
+        Layout::Plain => panic!("the in-place step starts from the swapped layout"),
+    }
+}
+
 /// One fused pull stream + collide from `src` (halo filled) into `dst`.
 pub fn stream_collide<L, T, C, F>(
     src: &Populations<L, T>,
@@ -61,8 +199,7 @@ pub fn stream_collide<L, T, C, F>(
     let (row_stride, interior_start) = (src.row_stride(), src.interior_start());
     let src = src.data();
     let level = fearless_simd::Level::new();
-    // Tasks of at least ~16k cells: small grids stay on one thread instead of paying for the split.
-    let min_lines = (16_384 / grid.nx()).max(1);
+    let min_lines = min_lines(&grid);
     dst.data_mut()
         .par_chunks_mut(len)
         .with_min_len(min_lines)
@@ -165,6 +302,99 @@ impl<T: Real> Line<'_, T> {
             L::for_each_direction(
                 #[inline(always)]
                 |i| f[i].store(&mut rows[i][k..k + V::LANES]),
+            );
+            k += V::LANES;
+        }
+        k
+    }
+}
+
+/// One line of an in-place step: where it sits; its rows are passed in.
+struct InPlaceLine<'a> {
+    grid: &'a Grid,
+    r: usize,
+    first: usize,
+}
+
+impl InPlaceLine<'_> {
+    #[inline(always)]
+    fn run_simd<const PUSH: bool, S, L, C, F, T>(
+        &self,
+        simd: S,
+        rows: &mut [&mut [T]; MAX_Q],
+        collision: &C,
+        force: &F,
+    ) where
+        S: fearless_simd::Simd,
+        T: Real,
+        L: Lattice,
+        C: Collision<L, T>,
+        F: BodyForce<T>,
+    {
+        let next = self.run::<PUSH, L, T, T::Simd<S>, C, F>(simd, rows, 0, collision, force);
+        self.run::<PUSH, L, T, T, C, F>((), rows, next, collision, force);
+    }
+
+    /// Updates cells `k0..` of the line in blocks of `V::LANES`; returns the first cell not done.
+    ///
+    /// `PUSH`: f_i from row opp(i) at x - c_i, f*_i to row i at x + c_i (the rows are those of
+    /// the neighbouring lines this line owns). Otherwise f_i from row i and f*_i to row opp(i),
+    /// both at x.
+    #[inline(always)]
+    fn run<const PUSH: bool, L, T, V, C, F>(
+        &self,
+        token: V::Token,
+        rows: &mut [&mut [T]; MAX_Q],
+        k0: usize,
+        collision: &C,
+        force: &F,
+    ) -> usize
+    where
+        L: Lattice,
+        T: Real,
+        V: Lane<Scalar = T>,
+        C: Collision<L, T>,
+        F: BodyForce<T>,
+    {
+        let nx = self.grid.nx();
+        let first = self.first as isize;
+        let (y, z) = if F::ACTIVE {
+            self.grid.line_coords(self.r)
+        } else {
+            (0, 0)
+        };
+        let mut k = k0;
+        while k + V::LANES <= nx {
+            let mut f = L::pops_from_fn(|_| V::splat(token, T::zero()));
+            L::for_each_direction(
+                #[inline(always)]
+                |i| {
+                    let (row, at) = if PUSH {
+                        (L::OPPOSITE[i], first - L::C[i][0] as isize)
+                    } else {
+                        (i, first)
+                    };
+                    let at = (at + k as isize) as usize;
+                    f[i] = V::load(token, &rows[row][at..at + V::LANES]);
+                },
+            );
+            if F::ACTIVE {
+                let fv = force.lanes::<V>(token, k, y, z);
+                collision.collide(&mut f, Some(&fv));
+            } else {
+                collision.collide(&mut f, None);
+            }
+            L::for_each_direction(
+                #[inline(always)]
+                |i| {
+                    let (row, at) = if PUSH {
+                        (i, first + L::C[i][0] as isize)
+                    } else {
+                        (L::OPPOSITE[i], first)
+                    };
+                    let at = (at + k as isize) as usize;
+                    f[i].store(&mut rows[row][at..at + V::LANES]);
+                },
             );
             k += V::LANES;
         }

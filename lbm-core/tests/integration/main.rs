@@ -1,5 +1,6 @@
 //! Integration tests of lbm-core, one test binary (each file a module: one link, not one per file).
 
 mod common;
+mod in_place;
 mod invariants;
 mod kernels;

@@ -371,3 +371,51 @@ fn a_disk_falling_across_shear_turns_at_half_the_shear_rate() {
         assert!((ratio - 1.0).abs() < 0.05, "{surface:?}: ratio {ratio}");
     }
 }
+
+/// The coupling (covering, uncovering with either refill, interpolated links, the momentum
+/// exchange) reads and writes through `Populations::index`, so in-place streaming gives the
+/// two-lattice forces and fluid bit for bit while a disk crosses cells next to a wall.
+#[test]
+fn in_place_streaming_gives_the_two_lattice_coupling_bit_for_bit() {
+    use lbm_core::Streaming;
+    use lbm_particles::Refill;
+    let (nx, ny) = (40, 24);
+    for refill in [Refill::Equilibrium, Refill::NonEquilibrium] {
+        let run = |streaming| {
+            let mut disk = Disk::at_rest([14.3, 7.6], 5.2, 2.0);
+            disk.velocity = [0.03, -0.011];
+            disk.omega = 0.004;
+            let halo = WithDisks {
+                sides: DomainSides::<f64>::closed_box()
+                    .with_wall(lbm_boundaries::Face::YMax, [0.05, 0.0, 0.0]),
+                disks: DiskCoupling::new(nx, ny, vec![disk]).with_refill(refill),
+            };
+            let mut sim = Simulation::<D2Q9, f64, _>::new(
+                Grid::new_2d(nx, ny).unwrap(),
+                Bgk::new(0.7).unwrap(),
+            )
+            .with_halo(halo)
+            .with_streaming(streaming);
+            let mut forces = Vec::new();
+            for _ in 0..75 {
+                sim.step();
+                forces.push(sim.halo().disks.forces()[0]);
+                disk.center[0] += disk.velocity[0];
+                disk.center[1] += disk.velocity[1];
+                sim.halo_mut().disks.set_disks(&[disk]);
+            }
+            let fluid: Vec<u64> = (0..ny)
+                .flat_map(|y| (0..nx).map(move |x| (x, y)))
+                .filter(|&(x, y)| !sim.halo().disks.is_solid(x, y))
+                .flat_map(|(x, y)| sim.populations().cell(x, y, 0).map(f64::to_bits))
+                .collect();
+            (forces, fluid)
+        };
+        let (two, one) = (run(Streaming::TwoLattice), run(Streaming::InPlace));
+        assert!(
+            two.0.iter().any(|f| f[0] != 0.0),
+            "the disk feels the fluid"
+        );
+        assert_eq!(two, one, "{refill:?}");
+    }
+}
