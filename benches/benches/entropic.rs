@@ -22,6 +22,7 @@ fn case(n: usize) -> ShearLayer {
         u0: 0.04,
         periods: 4.0,
         kernel: Kernel::Simd,
+        streaming: Default::default(),
     }
 }
 

@@ -7,7 +7,7 @@
 
 use benches::periodic_case;
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use lbm_core::{Bgk, Collision, D2Q9, D3Q19, Kernel, Lattice, Real, Trt};
+use lbm_core::{Bgk, Collision, D2Q9, D3Q19, Kernel, Lattice, Real, Streaming, Trt};
 use std::time::Duration;
 
 fn pool(threads: usize) -> rayon::ThreadPool {
@@ -42,6 +42,20 @@ fn bench_step<L: Lattice, T: Real, C: Collision<L, T> + Clone>(
                 pool.install(|| b.iter(|| sim.step()))
             });
         }
+        // The SIMD path again with one buffer: what in-place streaming saves (two steps per
+        // iteration, a local and a pushing one, so that both kinds are in every sample).
+        let mut sim = periodic_case::<L, T, C>(n, collision.clone(), Kernel::Simd)
+            .with_streaming(Streaming::InPlace);
+        group.throughput(Throughput::Elements(2 * cells));
+        group.bench_with_input(BenchmarkId::new("simd-in-place", n), &n, |b, _| {
+            pool.install(|| {
+                b.iter(|| {
+                    sim.step();
+                    sim.step()
+                })
+            })
+        });
+        group.throughput(Throughput::Elements(cells));
     }
     group.finish();
 }
@@ -60,12 +74,14 @@ fn threads(c: &mut Criterion) {
     group.throughput(Throughput::Elements(2048 * 2048));
     group.sample_size(10);
     group.measurement_time(Duration::from_secs(4));
-    for threads in [1, 2] {
-        let pool = pool(threads);
-        let mut sim = periodic_case::<D2Q9, f64, _>(2048, Bgk::new(0.6).unwrap(), Kernel::Simd);
-        group.bench_with_input(BenchmarkId::from_parameter(threads), &threads, |b, _| {
-            pool.install(|| b.iter(|| sim.step()))
-        });
+    for streaming in [Streaming::TwoLattice, Streaming::InPlace] {
+        for threads in [1, 2] {
+            let pool = pool(threads);
+            let mut sim = periodic_case::<D2Q9, f64, _>(2048, Bgk::new(0.6).unwrap(), Kernel::Simd)
+                .with_streaming(streaming);
+            let id = BenchmarkId::new(streaming.name(), threads);
+            group.bench_with_input(id, &threads, |b, _| pool.install(|| b.iter(|| sim.step())));
+        }
     }
     group.finish();
 }

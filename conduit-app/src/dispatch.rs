@@ -104,6 +104,30 @@ pub enum KernelArg {
     Simd,
 }
 
+/// Streaming scheme choice.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum StreamingArg {
+    /// In place where two lattices would take 16 MiB or more, two lattices below: the faster
+    /// one at each size, measured (docs/performance.md).
+    #[default]
+    Auto,
+    /// Pull from one buffer into another: twice the memory.
+    TwoLattice,
+    /// One buffer (AA pattern): half the memory and bytes moved; the same results bit for bit.
+    InPlace,
+}
+
+impl From<StreamingArg> for lbm_core::Streaming {
+    fn from(s: StreamingArg) -> Self {
+        match s {
+            StreamingArg::Auto => lbm_core::Streaming::Auto,
+            StreamingArg::TwoLattice => lbm_core::Streaming::TwoLattice,
+            StreamingArg::InPlace => lbm_core::Streaming::InPlace,
+        }
+    }
+}
+
 impl From<KernelArg> for lbm_core::Kernel {
     fn from(k: KernelArg) -> Self {
         match k {

@@ -4,7 +4,7 @@ use std::collections::BTreeMap;
 
 use serde::Serialize;
 
-use crate::dispatch::{KernelArg, LatticeArg, OperatorArg, PrecisionArg};
+use crate::dispatch::{KernelArg, LatticeArg, OperatorArg, PrecisionArg, StreamingArg};
 
 /// What every `conduit` subcommand reports (the `--json` contract: keys are never renamed).
 #[derive(Clone, Debug, Serialize)]
@@ -41,6 +41,8 @@ pub struct Report {
     pub simd_level: String,
     /// Worker threads.
     pub threads: usize,
+    /// Streaming scheme, `"two-lattice"` or `"in-place"`.
+    pub streaming: String,
     /// Case-specific details (per-resolution tables, health failure, parameters).
     pub details: serde_json::Value,
 }
@@ -61,6 +63,8 @@ pub struct Provenance {
     pub simd_level: &'static str,
     /// Worker threads of the pool the report was computed in.
     pub threads: usize,
+    /// Streaming scheme name.
+    pub streaming: &'static str,
 }
 
 impl Provenance {
@@ -81,7 +85,14 @@ impl Provenance {
                 KernelArg::Scalar => "none",
             },
             threads: rayon::current_num_threads(),
+            streaming: lbm_core::Streaming::default().name(),
         }
+    }
+
+    /// The same provenance with `streaming` as the streaming scheme.
+    pub fn with_streaming(mut self, streaming: StreamingArg) -> Self {
+        self.streaming = lbm_core::Streaming::from(streaming).name();
+        self
     }
 
     /// The conduit app's own runs: D2Q9, f64, SIMD path, with `operator` (a name, or a list of
@@ -108,6 +119,7 @@ impl Report {
         self.kernel = p.kernel.into();
         self.simd_level = p.simd_level.into();
         self.threads = p.threads;
+        self.streaming = p.streaming.into();
     }
 
     /// The exit status of a run stopped by a signal (130 for SIGINT, 143 for SIGTERM), recorded

@@ -290,9 +290,9 @@ impl<L: Lattice, T: Real> Populations<L, T> {
 
     /// The values in the plain layout (f*_i of x in slot i of x), whatever the current one:
     /// what a checkpoint stores, so that it restores into either streaming.
-    pub fn plain_data(&self) -> Vec<T> {
+    pub fn plain_data(&self) -> std::borrow::Cow<'_, [T]> {
         match self.layout {
-            Layout::Plain => self.data().to_vec(),
+            Layout::Plain => std::borrow::Cow::Borrowed(self.data()),
             _ => {
                 let mut plain = vec![T::zero(); self.len];
                 let cells = self.grid.nx_total();
@@ -305,7 +305,7 @@ impl<L: Lattice, T: Real> Populations<L, T> {
                         plain[dst..dst + cells].copy_from_slice(&self.data()[src..src + cells]);
                     }
                 }
-                plain
+                std::borrow::Cow::Owned(plain)
             }
         }
     }

@@ -34,6 +34,7 @@ impl<L: Lattice, T: Real, C: Collision<L, T>> Simulation<L, T, C> {
     pub fn new(grid: Grid, collision: C) -> Self {
         let mut f = Populations::new(grid);
         f.fill_equilibrium(|_, _, _| (T::one(), [T::zero(); 3]));
+        let streaming = Streaming::default().resolve(core::mem::size_of_val(f.data()) as u128);
         Self {
             scratch: None,
             f,
@@ -41,7 +42,7 @@ impl<L: Lattice, T: Real, C: Collision<L, T>> Simulation<L, T, C> {
             force: NoForce,
             halo: Periodic,
             kernel: Kernel::default(),
-            streaming: Streaming::default(),
+            streaming,
             time: 0,
         }
     }
@@ -89,11 +90,13 @@ where
         self
     }
 
-    /// Selects two-lattice or in-place streaming; the populations are the same bit for bit
-    /// either way, only their storage differs.
+    /// Selects two-lattice or in-place streaming ([`Streaming::Auto`] decides by size); the
+    /// populations are the same bit for bit either way, only their storage differs.
     pub fn with_streaming(mut self, streaming: Streaming) -> Self {
+        let bytes = core::mem::size_of_val(self.f.data()) as u128;
+        let streaming = streaming.resolve(bytes);
         if streaming == Streaming::TwoLattice && self.f.layout() != Layout::Plain {
-            let plain = self.f.plain_data();
+            let plain = self.f.plain_data().into_owned();
             self.f
                 .load_plain_data(&plain)
                 .expect("the plain data of the same grid");
@@ -105,7 +108,7 @@ where
         self
     }
 
-    /// The streaming scheme in use.
+    /// The streaming scheme in use (never [`Streaming::Auto`]: that is decided at construction).
     pub fn streaming(&self) -> Streaming {
         self.streaming
     }
@@ -159,7 +162,8 @@ where
     /// One time step: halo rule, then fused stream + collide.
     pub fn step(&mut self) {
         match self.streaming {
-            Streaming::TwoLattice => {
+            // `Auto` is decided when the simulation is built; it never reaches a step.
+            Streaming::TwoLattice | Streaming::Auto => {
                 self.halo.fill(&mut self.f, self.time);
                 let grid = *self.f.grid();
                 let scratch = self.scratch.get_or_insert_with(|| Populations::new(grid));

@@ -50,32 +50,56 @@ impl Kernel {
     }
 }
 
-/// How populations move between time steps.
+/// How populations move between time steps. The results are the same bit for bit; only memory
+/// and speed differ.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Streaming {
-    /// Pull from one buffer into another (twice the memory; writes allocate cache lines).
+    /// [`Streaming::InPlace`] where two lattices would take [`IN_PLACE_FROM_BYTES`] or more,
+    /// [`Streaming::TwoLattice`] below: the faster of the two at each size, measured.
     #[default]
+    Auto,
+    /// Pull from one buffer into another (twice the memory; writes allocate cache lines).
     TwoLattice,
     /// One buffer, the AA pattern: local and pushing steps in turn (half the memory, and every
     /// value is written where one was read).
     InPlace,
 }
 
+/// Bytes of two population buffers from which [`Streaming::Auto`] streams in place.
+///
+/// Measured with `conduit bench` (D2Q9 BGK f64, alternating runs, a 2-core AMD EPYC with a
+/// 32 MiB L3): in place runs 1.3x faster at 1024^2 on one thread and 1.7x at 4096^2 on two,
+/// 1.2x at 512^2 (two lattices 38 MB), but 10-15% slower at 256^2 on two threads (9.4 MB,
+/// where two lattices still fit the cache and its shifted stores cost more than the bytes
+/// saved).
+pub const IN_PLACE_FROM_BYTES: u128 = 16 << 20;
+
 impl Streaming {
-    /// Short name, `"two-lattice"` or `"in-place"`.
+    /// Short name, `"auto"`, `"two-lattice"` or `"in-place"`.
     pub fn name(self) -> &'static str {
         match self {
+            Streaming::Auto => "auto",
             Streaming::TwoLattice => "two-lattice",
             Streaming::InPlace => "in-place",
         }
     }
 
-    /// Buffers of populations the scheme holds.
-    pub fn buffers(self) -> usize {
+    /// The scheme for populations of `buffer_bytes` bytes: [`Streaming::Auto`] decided, the
+    /// others as they are.
+    pub fn resolve(self, buffer_bytes: u128) -> Self {
         match self {
-            Streaming::TwoLattice => 2,
+            Streaming::Auto if 2 * buffer_bytes >= IN_PLACE_FROM_BYTES => Streaming::InPlace,
+            Streaming::Auto => Streaming::TwoLattice,
+            other => other,
+        }
+    }
+
+    /// Buffers of populations the scheme holds for populations of `buffer_bytes` bytes.
+    pub fn buffers(self, buffer_bytes: u128) -> usize {
+        match self.resolve(buffer_bytes) {
             Streaming::InPlace => 1,
+            _ => 2,
         }
     }
 }

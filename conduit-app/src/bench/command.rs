@@ -9,7 +9,7 @@ use crate::dispatch::{LatticeArg, PrecisionArg, dispatch, dispatch_2d};
 use crate::report::{Provenance, Report};
 use crate::run::Run;
 use crate::scene::Scene;
-use crate::validate::{OperatorArgs, check_grid_memory, check_n, count, steps};
+use crate::validate::{OperatorArgs, check_grid_memory_streaming, check_n, count, steps};
 
 /// Default cells per side of the benchmark box.
 pub const DEFAULT_N: usize = 1024;
@@ -77,6 +77,7 @@ fn bench_scene(path: &Path, a: &Args) -> Result<Report> {
     let steps = super::scene::chunk_steps(&run, a.rounds, a.steps)?;
     let spec = super::scene::operator_spec(&run);
     let operator = run.scene().lattice.operator;
+    let streaming = run.scene().lattice.streaming;
     let n = run.derived().ny;
     let job = super::scene::SceneBench {
         run,
@@ -85,7 +86,7 @@ fn bench_scene(path: &Path, a: &Args) -> Result<Report> {
     };
     let result = dispatch_2d(PrecisionArg::F64, spec, job)?;
     let mut report = scene_report(&result, operator.name(), n);
-    report.stamp(&Provenance::conduit(operator.name()));
+    report.stamp(&Provenance::conduit(operator.name()).with_streaming(streaming));
     if let Some(obj) = report.details.as_object_mut() {
         obj.insert("scene".into(), path.display().to_string().into());
     }
@@ -116,7 +117,7 @@ fn bench_box(a: &Args) -> Result<Report> {
     } else {
         "--n"
     };
-    check_grid_memory(key, cells, a.lattice, a.op.precision)?;
+    check_grid_memory_streaming(key, cells, a.lattice, a.op.precision, a.op.streaming)?;
     let cells =
         usize::try_from(cells).context("the box has more cells than this machine can address")?;
     let steps = a.steps.unwrap_or_else(|| default_steps(cells));
@@ -125,6 +126,7 @@ fn bench_box(a: &Args) -> Result<Report> {
         shape,
         steps,
         kernel: a.op.kernel.into(),
+        streaming: a.op.streaming.into(),
     };
     let run = dispatch(a.lattice, a.op.precision, sp, job)?;
     let mut report = report(&run, a.n, steps);

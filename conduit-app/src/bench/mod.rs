@@ -63,6 +63,8 @@ pub struct Bench {
     pub steps: u64,
     /// Code path.
     pub kernel: Kernel,
+    /// Two-lattice or in-place streaming.
+    pub streaming: lbm_core::Streaming,
 }
 
 /// Raw outcome of a benchmark.
@@ -73,10 +75,13 @@ pub struct BenchRun {
     pub wall_seconds: f64,
     /// Million lattice-node updates per second.
     pub mlups: f64,
-    /// Bytes moved per update by the two-lattice scheme (read + write of Q populations).
+    /// Bytes an update must move: read and write Q populations (the two-lattice scheme also
+    /// reads each written line first, write-allocate, which this leaves out).
     pub bytes_per_update: usize,
     /// Whether the final state is healthy.
     pub stable: bool,
+    /// The streaming scheme that ran (`auto` decided).
+    pub streaming: &'static str,
 }
 
 impl Job for Bench {
@@ -90,7 +95,8 @@ impl Job for Bench {
             Some((nx, ny)) => Grid::new_2d(nx, ny)?,
             None => Grid::cube(L::D, self.n)?,
         };
-        let mut sim = periodic_box::<L, T, C>(grid, collision, self.kernel)?;
+        let mut sim =
+            periodic_box::<L, T, C>(grid, collision, self.kernel)?.with_streaming(self.streaming);
         sim.run(3.min(self.steps));
         let start = Instant::now();
         sim.run(self.steps);
@@ -102,6 +108,7 @@ impl Job for Bench {
             mlups: cells as f64 * self.steps as f64 / wall / 1e6,
             bytes_per_update: 2 * L::Q * std::mem::size_of::<T>(),
             stable: sim.health(lbm_core::health::DEFAULT_MACH_LIMIT).is_ok(),
+            streaming: sim.streaming().name(),
         })
     }
 }
@@ -119,6 +126,7 @@ pub fn report(run: &BenchRun, n: usize, steps: u64) -> Report {
         "cells": run.cells,
         "bytes_per_update": run.bytes_per_update,
         "effective_bandwidth_gb_s": gbs,
+        "streaming_used": run.streaming,
     });
     report
 }

@@ -92,7 +92,9 @@ impl Job for SceneBench {
     ) -> Result<SceneBenchRun> {
         let d = self.run.derived().clone();
         let models = self.run.outcome().models.len();
-        let mut bare = periodic_box::<L, T, C>(Grid::new_2d(d.nx, d.ny)?, collision, Kernel::Simd)?;
+        let streaming = self.run.scene().lattice.streaming.into();
+        let mut bare = periodic_box::<L, T, C>(Grid::new_2d(d.nx, d.ny)?, collision, Kernel::Simd)?
+            .with_streaming(streaming);
         let steps = self.steps;
         let cells = d.nx * d.ny;
         let mut out = SceneBenchRun {

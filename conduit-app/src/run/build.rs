@@ -51,6 +51,7 @@ impl<D: DiskLink> OperatorJob<D2Q9, f64> for ChannelJob<'_, D> {
             scene.outlet.boundary,
             self.disks,
             developed,
+            scene.lattice.streaming.into(),
         )?))
     }
 }

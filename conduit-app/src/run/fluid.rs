@@ -211,8 +211,8 @@ pub trait FluidSide: Send {
     fn times(&self) -> FluidTimes;
     /// Entropic statistics since the last call.
     fn take_entropic_stats(&self) -> Option<EntropicStats>;
-    /// The populations, for a checkpoint.
-    fn populations(&self) -> &[f64];
+    /// The populations in the plain layout (whatever the streaming), for a checkpoint.
+    fn populations(&self) -> std::borrow::Cow<'_, [f64]>;
     /// The coupling's state, for a checkpoint.
     fn coupling_state(&self) -> Option<serde_json::Value>;
     /// Restores populations, step counter and coupling.
@@ -246,6 +246,7 @@ where
         outlet: OutletRule,
         disks: D,
         developed: bool,
+        streaming: lbm_core::Streaming,
     ) -> Result<Self> {
         let grid = Grid::new_2d(nx, ny)?;
         let halo = ConduitHalo {
@@ -254,7 +255,9 @@ where
             boundary_seconds: 0.0,
             coupling_seconds: 0.0,
         };
-        let mut sim = Simulation::<D2Q9, f64, _>::new(grid, collision).with_halo(halo);
+        let mut sim = Simulation::<D2Q9, f64, _>::new(grid, collision)
+            .with_halo(halo)
+            .with_streaming(streaming);
         if developed {
             let h = ny as f64;
             sim.populations_mut().fill_equilibrium(|_, y, _| {
@@ -342,8 +345,8 @@ where
     fn take_entropic_stats(&self) -> Option<EntropicStats> {
         self.sim.collision().take_entropic_stats()
     }
-    fn populations(&self) -> &[f64] {
-        self.sim.populations().data()
+    fn populations(&self) -> std::borrow::Cow<'_, [f64]> {
+        self.sim.populations().plain_data()
     }
     fn coupling_state(&self) -> Option<serde_json::Value> {
         self.sim
@@ -358,14 +361,15 @@ where
         time: u64,
         coupling: Option<serde_json::Value>,
     ) -> Result<()> {
-        let data = self.sim.populations_mut().data_mut();
+        let expected = self.sim.populations().data().len();
         ensure!(
-            data.len() == populations.len(),
-            "the checkpoint's grid does not match the scene ({} values, expected {})",
+            self.sim
+                .populations_mut()
+                .load_plain_data(populations)
+                .is_some(),
+            "the checkpoint's grid does not match the scene ({} values, expected {expected})",
             populations.len(),
-            data.len()
         );
-        data.copy_from_slice(populations);
         self.sim.set_time(time);
         if let (Some(c), Some(state)) = (self.sim.halo_mut().disks.coupling_mut(), coupling) {
             *c = serde_json::from_value(state)?;

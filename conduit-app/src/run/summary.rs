@@ -222,8 +222,12 @@ pub fn report(run: &Run) -> Report {
         kernel: String::new(),
         simd_level: String::new(),
         threads: 0,
+        streaming: String::new(),
         details: s,
     };
-    report.stamp(&Provenance::conduit(run.scene().lattice.operator.name()));
+    report.stamp(
+        &Provenance::conduit(run.scene().lattice.operator.name())
+            .with_streaming(run.scene().lattice.streaming),
+    );
     report
 }

@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 
 use lbm_core::units::{MACH_LIMIT, Units};
 
-use crate::dispatch::{OperatorArg, OperatorSpec};
+use crate::dispatch::{OperatorArg, OperatorSpec, StreamingArg};
 
 /// The default scene, with comments.
 pub const DEFAULT_SCENE: &str = include_str!("default.toml");
@@ -167,6 +167,14 @@ pub struct LatticeSpec {
     pub entropic_threshold: f64,
     /// TRT magic parameter.
     pub trt_magic: f64,
+    /// Streaming scheme (results identical bit for bit; in place holds one buffer). Left out
+    /// of the scene's JSON at its default, so that checkpoints of earlier scenes still match.
+    #[serde(default, skip_serializing_if = "is_default_streaming")]
+    pub streaming: StreamingArg,
+}
+
+fn is_default_streaming(s: &StreamingArg) -> bool {
+    *s == StreamingArg::default()
 }
 
 impl LatticeSpec {

@@ -125,6 +125,7 @@ pub fn allowed(path: &str) -> Option<&'static str> {
         "lattice.operator" => "one of \"bgk\", \"trt\", \"entropic\", \"kbc\"",
         "lattice.entropic_threshold" => "a finite number >= 0",
         "lattice.trt_magic" => "a finite number > 0",
+        "lattice.streaming" => "one of \"auto\", \"two-lattice\", \"in-place\"",
         "run.duration" | "run.trajectory_interval" | "run.health_interval" => {
             "a finite number > 0 (s)"
         }

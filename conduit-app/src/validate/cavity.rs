@@ -127,6 +127,8 @@ pub struct Cavity {
     pub re: f64,
     /// Code path.
     pub kernel: Kernel,
+    /// Two-lattice or in-place streaming.
+    pub streaming: lbm_core::Streaming,
     /// Where to write the centreline profiles.
     pub out: Option<PathBuf>,
     /// Lid velocity, lattice units ([`U_LID`] by default).
@@ -213,7 +215,8 @@ impl Job for Cavity {
             DomainSides::closed_box().with_wall(Face::YMax, [T::c(u_lid), T::zero(), T::zero()]);
         let mut sim = Simulation::new(Grid::new_2d(n, n)?, collision)
             .with_halo(sides)
-            .with_kernel(self.kernel);
+            .with_kernel(self.kernel)
+            .with_streaming(self.streaming);
         let mid = n / 2;
         // Centrelines through node column/row `mid` (exactly x = 0.5 when n is odd).
         let probe = |sim: &Simulation<L, T, C, lbm_core::NoForce, DomainSides<T>>| -> Vec<f64> {
@@ -507,6 +510,7 @@ pub fn execute(a: &Args) -> Result<Report> {
         n: a.n,
         re,
         kernel: a.op.kernel.into(),
+        streaming: a.op.streaming.into(),
         out: a.out.clone(),
         u_lid: a.lid,
         steps: a.steps,

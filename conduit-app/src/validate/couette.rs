@@ -27,6 +27,8 @@ pub struct Couette {
     pub n: usize,
     /// Code path.
     pub kernel: Kernel,
+    /// Two-lattice or in-place streaming.
+    pub streaming: lbm_core::Streaming,
 }
 
 impl Couette {
@@ -53,7 +55,8 @@ impl Job for Couette {
             .with_wall(Face::YMax, [T::c(U_WALL), T::zero(), T::zero()]);
         let mut sim = Simulation::new(Grid::new_2d(NX, h)?, collision)
             .with_halo(sides)
-            .with_kernel(self.kernel);
+            .with_kernel(self.kernel)
+            .with_streaming(self.streaming);
         let profile = |sim: &Simulation<L, T, C, lbm_core::NoForce, DomainSides<T>>| -> Vec<f64> {
             (0..h)
                 .map(|y| sim.macroscopic(NX / 2, y, 0).1[0].f64())
@@ -125,6 +128,7 @@ pub fn execute(a: &Args) -> Result<Report> {
     let job = Couette {
         n: a.n,
         kernel: a.op.kernel.into(),
+        streaming: a.op.streaming.into(),
     };
     a.op.finish(dispatch_2d(a.op.precision, sp, job)?, LatticeArg::D2q9)
 }

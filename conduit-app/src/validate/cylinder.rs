@@ -79,6 +79,8 @@ pub struct Cylinder {
     pub n: usize,
     /// Code path.
     pub kernel: Kernel,
+    /// Two-lattice or in-place streaming.
+    pub streaming: lbm_core::Streaming,
     /// Bounce-back rule on the cylinder's links.
     pub wall: WallRule,
     /// Peak inlet velocity, lattice units.
@@ -124,7 +126,9 @@ impl Job for Cylinder {
                 Side::Velocity(Profile::new(Shape::Parabolic, u_peak).ramped(flow_through)),
             )
             .with(Face::XMax, Side::Pressure(T::one()));
-        let sim = Simulation::new(grid, collision).with_kernel(self.kernel);
+        let sim = Simulation::new(grid, collision)
+            .with_kernel(self.kernel)
+            .with_streaming(self.streaming);
         let mut obstacle = Obstacle::from_flags(
             &flags,
             sim.populations(),
@@ -411,6 +415,7 @@ pub fn execute(a: &Args) -> Result<Report> {
         case: a.case,
         n: a.n,
         kernel: op.kernel.into(),
+        streaming: op.streaming.into(),
         wall: match a.wall {
             WallArg::Halfway => lbm_boundaries::WallRule::Halfway,
             WallArg::Interpolated => lbm_boundaries::WallRule::Interpolated,

@@ -16,7 +16,7 @@ use anyhow::{Result, bail};
 use lbm_core::{BodyForce, Collision, HaloRule, HealthError, Lattice, Real, Simulation};
 
 use crate::dispatch::{
-    EquilibriumArg, KernelArg, LatticeArg, OperatorArg, OperatorSpec, PrecisionArg,
+    EquilibriumArg, KernelArg, LatticeArg, OperatorArg, OperatorSpec, PrecisionArg, StreamingArg,
 };
 use crate::report::Provenance;
 
@@ -267,6 +267,7 @@ pub fn blank_report(case: &str, lattice: &str, n: usize, reference: &str) -> cra
         kernel: String::new(),
         simd_level: String::new(),
         threads: 0,
+        streaming: String::new(),
         details: serde_json::json!({}),
     }
 }
@@ -295,6 +296,10 @@ pub struct OperatorArgs {
     /// Kernel code path.
     #[arg(long, value_enum, default_value = "simd")]
     pub kernel: KernelArg,
+    /// Streaming scheme: two lattices, or one buffer in place (AA pattern; half the memory, the
+    /// same results bit for bit).
+    #[arg(long, value_enum, default_value_t = StreamingArg::default())]
+    pub streaming: StreamingArg,
 }
 
 /// Default TRT magic parameter: 3/16, where halfway bounce-back walls are exact for Poiseuille.
@@ -309,6 +314,7 @@ impl Default for OperatorArgs {
             entropic_threshold: lbm_entropic::DEFAULT_THRESHOLD,
             equilibrium: EquilibriumArg::Polynomial,
             kernel: KernelArg::Simd,
+            streaming: StreamingArg::default(),
         }
     }
 }
@@ -382,6 +388,7 @@ impl OperatorArgs {
     /// What a report records of these options on `lattice`.
     pub fn provenance(&self, lattice: LatticeArg) -> Provenance {
         Provenance::new(lattice, self.operator(), self.precision, self.kernel)
+            .with_streaming(self.streaming)
     }
 }
 
@@ -409,6 +416,17 @@ pub fn check_grid_memory(
     lattice: LatticeArg,
     precision: PrecisionArg,
 ) -> Result<()> {
+    check_grid_memory_streaming(key, cells, lattice, precision, StreamingArg::TwoLattice)
+}
+
+/// [`check_grid_memory`] for `streaming`'s number of population buffers.
+pub fn check_grid_memory_streaming(
+    key: &str,
+    cells: u128,
+    lattice: LatticeArg,
+    precision: PrecisionArg,
+    streaming: StreamingArg,
+) -> Result<()> {
     let q = match lattice {
         LatticeArg::D2q9 => 9u128,
         LatticeArg::D3q19 => 19,
@@ -418,8 +436,13 @@ pub fn check_grid_memory(
         PrecisionArg::F32 => 4u128,
         PrecisionArg::F64 => 8,
     };
-    // Two lattices of q populations, one flag byte and a little per-cell bookkeeping.
-    crate::memory::ensure_fits(key, cells.saturating_mul(2 * q * bytes + 16))
+    // One or two lattices of q populations, one flag byte and a little per-cell bookkeeping.
+    let buffer = cells.saturating_mul(q * bytes);
+    let buffers = lbm_core::Streaming::from(streaming).buffers(buffer) as u128;
+    crate::memory::ensure_fits(
+        key,
+        buffer.saturating_mul(buffers) + cells.saturating_mul(16),
+    )
 }
 
 /// Parses a count option (cells, steps, rounds): a whole number >= 0. A negative or fractional

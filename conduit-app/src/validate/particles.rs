@@ -34,12 +34,15 @@ pub const SETTLED_FRACTION: f64 = 0.5;
 
 /// The particle cases run D2Q9 in the case's operator and precision.
 fn label_and_judge(report: &mut Report, case: &SettlingCase) {
-    report.stamp(&crate::report::Provenance::new(
-        LatticeArg::D2q9,
-        case.operator.operator,
-        case.precision,
-        case.kernel,
-    ));
+    report.stamp(
+        &crate::report::Provenance::new(
+            LatticeArg::D2q9,
+            case.operator.operator,
+            case.precision,
+            case.kernel,
+        )
+        .with_streaming(case.streaming),
+    );
     report.judge();
 }
 
@@ -397,6 +400,7 @@ impl SedimentationArgs {
         case.operator = self.op.spec(self.tau, "--tau")?;
         case.precision = self.op.precision;
         case.kernel = self.op.kernel;
+        case.streaming = self.op.streaming;
         case.duration = match self.duration {
             Some(t) => check_above("--duration", t, 0.0, "the simulated time in seconds")?,
             None if custom => {

@@ -94,6 +94,8 @@ pub struct Poiseuille {
     pub n: usize,
     /// Code path.
     pub kernel: Kernel,
+    /// Two-lattice or in-place streaming.
+    pub streaming: lbm_core::Streaming,
     /// Body force or pressure difference.
     pub drive: Drive,
 }
@@ -148,7 +150,8 @@ impl Job for Poiseuille {
                 let mut sim = Simulation::new(Grid::new_2d(NX, h)?, collision)
                     .with_force(UniformForce([T::c(gradient), T::zero(), T::zero()]))
                     .with_halo(walls)
-                    .with_kernel(self.kernel);
+                    .with_kernel(self.kernel)
+                    .with_streaming(self.streaming);
                 let probe =
                     |sim: &Simulation<L, T, C, UniformForce<T>, DomainSides<T>>| -> Vec<f64> {
                         (0..h)
@@ -166,7 +169,8 @@ impl Job for Poiseuille {
                     .with(Face::XMax, Side::Pressure(T::c(1.0 - 0.5 * drho)));
                 let mut sim = Simulation::new(Grid::new_2d(nx, h)?, collision)
                     .with_halo(sides)
-                    .with_kernel(self.kernel);
+                    .with_kernel(self.kernel)
+                    .with_streaming(self.streaming);
                 // The profile at mid-length, then the mean densities at nx/4 and 3 nx/4.
                 let probe =
                     |sim: &Simulation<L, T, C, lbm_core::NoForce, DomainSides<T>>| -> Vec<f64> {
@@ -350,6 +354,7 @@ pub fn execute(a: &Args) -> Result<Report> {
         let job = Poiseuille {
             n,
             kernel: a.op.kernel.into(),
+            streaming: a.op.streaming.into(),
             drive: a.drive,
         };
         runs.push(dispatch_2d(a.op.precision, sp, job)?);

@@ -16,7 +16,7 @@ use lbm_core::{CellFlags, Collision, D2Q9, Grid, Real, Simulation};
 use lbm_particles::{Disk, DiskCoupling, Particles, Repulsion, Wall, WithDisks};
 
 use crate::dispatch::{
-    KernelArg, OperatorArg, OperatorJob, OperatorSpec, OperatorStats, PrecisionArg,
+    KernelArg, OperatorArg, OperatorJob, OperatorSpec, OperatorStats, PrecisionArg, StreamingArg,
 };
 
 /// Relaxation time of the settling cases unless another is chosen.
@@ -49,6 +49,8 @@ pub struct SettlingCase {
     pub precision: PrecisionArg,
     /// Kernel code path.
     pub kernel: KernelArg,
+    /// Two-lattice or in-place streaming.
+    pub streaming: StreamingArg,
     /// Stop once the lowest disk's surface comes this close to the bottom (m); `None` runs the
     /// whole duration.
     pub stop_clearance: Option<f64>,
@@ -112,6 +114,7 @@ impl SettlingCase {
             operator: OperatorSpec::new(OperatorArg::Bgk, DEFAULT_TAU),
             precision: PrecisionArg::F64,
             kernel: KernelArg::Simd,
+            streaming: StreamingArg::default(),
             stop_clearance: Some(0.0025),
         }
     }
@@ -133,6 +136,7 @@ impl SettlingCase {
             operator: OperatorSpec::new(OperatorArg::Bgk, DEFAULT_TAU),
             precision: PrecisionArg::F64,
             kernel: KernelArg::Simd,
+            streaming: StreamingArg::default(),
             stop_clearance: None,
         }
     }
@@ -261,7 +265,8 @@ impl SettlingCase {
         let grid = Grid::new_2d(nx, ny)?;
         let mut sim = Simulation::<D2Q9, T, _>::new(grid, collision)
             .with_halo(halo)
-            .with_kernel(self.kernel.into());
+            .with_kernel(self.kernel.into())
+            .with_streaming(self.streaming.into());
         let steps = (self.duration / dt).round() as u64;
         let stop_below = self.stop_clearance.map(|c| c / dx + radius);
         let mut flags = CellFlags::new(grid);

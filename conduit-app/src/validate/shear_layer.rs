@@ -41,6 +41,8 @@ pub struct ShearLayer {
     pub periods: f64,
     /// Code path.
     pub kernel: Kernel,
+    /// Two-lattice or in-place streaming.
+    pub streaming: lbm_core::Streaming,
 }
 
 impl ShearLayer {
@@ -98,7 +100,9 @@ impl Job for ShearLayer {
     ) -> Result<Report> {
         anyhow::ensure!(L::D == 2, "the shear-layer case runs on d2q9");
         let n = self.n;
-        let mut sim = Simulation::new(Grid::new_2d(n, n)?, collision).with_kernel(self.kernel);
+        let mut sim = Simulation::new(Grid::new_2d(n, n)?, collision)
+            .with_kernel(self.kernel)
+            .with_streaming(self.streaming);
         sim.populations_mut().fill_equilibrium(|x, y, _| {
             let [u, v] = self.velocity(x, y);
             (T::one(), [T::c(u), T::c(v), T::zero()])
@@ -216,6 +220,7 @@ pub fn execute(a: &Args) -> Result<Report> {
         u0: a.u0,
         periods: a.periods,
         kernel: op.kernel.into(),
+        streaming: op.streaming.into(),
     };
     let sp = op.spec(
         job.tau(),

@@ -12,7 +12,7 @@ use lbm_core::{Collision, Grid, Kernel, Lattice, Real, Simulation};
 use serde_json::json;
 
 use super::{
-    OperatorArgs, blank_report, check_grid_memory, check_n, entropic_json, failure_json,
+    OperatorArgs, blank_report, check_grid_memory_streaming, check_n, entropic_json, failure_json,
     run_checked,
 };
 use crate::dispatch::{Job, LatticeArg, OperatorSpec, OperatorStats, PrecisionArg, dispatch};
@@ -49,6 +49,8 @@ pub struct TaylorGreen {
     pub n: usize,
     /// Code path.
     pub kernel: Kernel,
+    /// Two-lattice or in-place streaming.
+    pub streaming: lbm_core::Streaming,
     /// Run this many steps instead of one e-folding time of the velocity (which takes
     /// N^2 / (8 pi^2 nu) steps: millions close to tau = 1/2).
     pub steps: Option<u64>,
@@ -80,7 +82,9 @@ impl Job for TaylorGreen {
         let k = 2.0 * std::f64::consts::PI / n as f64;
         let u0 = 0.04 * 32.0 / n as f64;
         let grid = Grid::cube(L::D, n)?;
-        let mut sim = Simulation::new(grid, collision).with_kernel(self.kernel);
+        let mut sim = Simulation::new(grid, collision)
+            .with_kernel(self.kernel)
+            .with_streaming(self.streaming);
         let analytic = |x: usize, y: usize, t: f64| {
             let (x, y) = (x as f64 * k, y as f64 * k);
             let decay = (-2.0 * nu * k * k * t).exp();
@@ -307,7 +311,13 @@ pub fn execute(a: &Args) -> Result<Report> {
     };
     let dim = if a.lattice == LatticeArg::D2q9 { 2 } else { 3 };
     for &n in &ns {
-        check_grid_memory("--n", (n as u128).pow(dim), a.lattice, a.op.precision)?;
+        check_grid_memory_streaming(
+            "--n",
+            (n as u128).pow(dim),
+            a.lattice,
+            a.op.precision,
+            a.op.streaming,
+        )?;
     }
     let nu = (a.tau - 0.5) / 3.0;
     let k = 2.0 * std::f64::consts::PI / a.n as f64;
@@ -326,6 +336,7 @@ pub fn execute(a: &Args) -> Result<Report> {
         let job = TaylorGreen {
             n,
             kernel: a.op.kernel.into(),
+            streaming: a.op.streaming.into(),
             steps: a.steps,
         };
         runs.push(dispatch(a.lattice, a.op.precision, sp, job)?);

@@ -21,6 +21,7 @@ fn couette_matches_the_linear_profile() {
         let report = (Couette {
             n: 32,
             kernel: Kernel::Simd,
+            streaming: Default::default(),
         })
         .run_with(PrecisionArg::F64, spec(op, tau))
         .unwrap();
@@ -43,6 +44,7 @@ fn zou_he_pressure_poiseuille_matches_the_profile() {
         let run = (Poiseuille {
             n: 32,
             kernel: Kernel::Simd,
+            streaming: Default::default(),
             drive: Drive::Pressure,
         })
         .run_with(PrecisionArg::F64, spec(op, tau))
@@ -83,6 +85,7 @@ fn cylinder_2d1_drag_and_lift() {
         case: CylinderCase::Steady,
         n,
         kernel: Kernel::Simd,
+        streaming: Default::default(),
         wall: lbm_boundaries::WallRule::Interpolated,
         u_peak,
         out: None,

@@ -18,6 +18,7 @@ pub fn cavity_report(re: f64) -> Report {
         n: 129,
         re,
         kernel: Kernel::Simd,
+        streaming: Default::default(),
         out: None,
         u_lid: cavity::U_LID,
         steps: None,

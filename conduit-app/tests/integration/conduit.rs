@@ -419,6 +419,77 @@ fn resume_after_a_checkpoint_is_bit_for_bit() {
     assert_eq!(out.status.code(), Some(2));
 }
 
+/// `lattice.streaming = "in-place"` gives the two-lattice run's outputs byte for byte (resolved
+/// disks crossing cells, entropic operator, Zou-He-free sides and the explicit model alike), and
+/// its checkpoint, stored in the plain layout, resumes bit for bit.
+#[test]
+fn in_place_streaming_gives_the_same_run_byte_for_byte() {
+    let dir = tmp("in-place");
+    let text = std::fs::read_to_string(scene_path("small_viscous.toml")).unwrap();
+    let in_place = dir.join("in-place.toml");
+    std::fs::write(
+        &in_place,
+        text.replace("[lattice]\n", "[lattice]\nstreaming = \"in-place\"\n"),
+    )
+    .unwrap();
+    let (two, one) = (dir.join("two"), dir.join("one"));
+    let out = run_into(&scene_path("small_viscous.toml"), &two);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = conduit(&[
+        "--json",
+        "run",
+        in_place.to_str().unwrap(),
+        "--out",
+        one.to_str().unwrap(),
+        "--checkpoint-every",
+        "100",
+        "--keep-checkpoints",
+        "0",
+        "--quiet",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(json_of(&out)["streaming"], "in-place");
+    let files = [
+        "trajectories.csv",
+        "collisions.csv",
+        "forces.csv",
+        "fields/resolved_00000300.vti",
+        "fields/explicit_00000300.vti",
+        "fields/resolved_disks_00000300.vtp",
+    ];
+    for file in files {
+        let a = std::fs::read(two.join(file)).unwrap();
+        let b = std::fs::read(one.join(file)).unwrap();
+        assert!(a == b, "{file} differs between the streaming schemes");
+    }
+    let resumed = dir.join("resumed");
+    let out = conduit(&[
+        "resume",
+        one.join("checkpoint_0000000100.ckpt").to_str().unwrap(),
+        "--out",
+        resumed.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for file in files {
+        let a = std::fs::read(one.join(file)).unwrap();
+        let b = std::fs::read(resumed.join(file)).unwrap();
+        assert!(a == b, "{file} differs after resuming the in-place run");
+    }
+}
+
 #[test]
 fn default_scene_with_bgk_is_stopped_by_the_health_monitor() {
     let (dir, path) = scene_file(

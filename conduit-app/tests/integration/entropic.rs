@@ -19,6 +19,7 @@ fn taylor_green(spec: OperatorSpec, n: usize) -> conduit_app::validate::taylor_g
     let job = TaylorGreen {
         n,
         kernel: Kernel::Simd,
+        streaming: Default::default(),
         steps: None,
     };
     (job)
@@ -58,6 +59,7 @@ fn shear_layer(op: OperatorArg, re: f64) -> conduit_app::report::Report {
         u0: 0.04,
         periods: 4.0,
         kernel: Kernel::Simd,
+        streaming: Default::default(),
     };
     let mut spec = OperatorSpec::new(op, job.tau());
     spec.threshold = lbm_entropic::DEFAULT_THRESHOLD;
@@ -84,6 +86,7 @@ fn lbmpy_cavity(op: OperatorArg) -> conduit_app::report::Report {
         n: 40,
         re: 0.05 * 40.0 / ((1.0 / 1.9999 - 0.5) / 3.0),
         kernel: Kernel::Simd,
+        streaming: Default::default(),
         out: None,
         u_lid: 0.05,
         steps: Some(1000),

@@ -21,6 +21,7 @@ fn taylor_green_is_second_order_for_bgk_and_trt() {
                 let job = TaylorGreen {
                     n,
                     kernel: Kernel::Simd,
+                    streaming: Default::default(),
                     steps: None,
                 };
                 (job)
@@ -50,6 +51,7 @@ fn three_d_lattices_decay_at_the_analytical_rate() {
         let job = TaylorGreen {
             n: 32,
             kernel: Kernel::Simd,
+            streaming: Default::default(),
             steps: None,
         };
         let run = (job)
@@ -71,6 +73,7 @@ fn poiseuille_is_exact_at_magic_three_sixteenths() {
     let bgk = (Poiseuille {
         n: 16,
         kernel: Kernel::Simd,
+        streaming: Default::default(),
         drive: Drive::Body,
     })
     .run_with(
@@ -82,6 +85,7 @@ fn poiseuille_is_exact_at_magic_three_sixteenths() {
     let trt = (Poiseuille {
         n: 16,
         kernel: Kernel::Scalar,
+        streaming: Default::default(),
         drive: Drive::Body,
     })
     .run_with(PrecisionArg::F64, spec(OperatorArg::Trt, 0.7))
@@ -100,6 +104,7 @@ fn poiseuille_is_second_order_elsewhere() {
                 (Poiseuille {
                     n,
                     kernel: Kernel::Simd,
+                    streaming: Default::default(),
                     drive: Drive::Body,
                 })
                 .run_with(PrecisionArg::F64, spec(OperatorArg::Bgk, tau))

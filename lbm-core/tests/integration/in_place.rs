@@ -119,7 +119,7 @@ fn in_place_results_do_not_depend_on_the_thread_count() {
                     .with_streaming(Streaming::InPlace);
                 random_state(sim.populations_mut(), 7, 0.2);
                 sim.run(5);
-                sim.populations().plain_data()
+                sim.populations().plain_data().into_owned()
             })
     };
     let (one, two) = (run(1), run(2));
@@ -146,5 +146,28 @@ fn a_run_can_change_streaming_between_steps() {
     assert_eq!(
         reference.populations().data(),
         switched.populations().data()
+    );
+}
+
+/// `Auto` (the default) streams in place from 16 MiB of two-lattice storage on and never
+/// allocates the second buffer there; smaller lattices keep two (faster while both fit in cache).
+#[test]
+fn auto_streaming_is_decided_by_the_lattice_size() {
+    let small =
+        Simulation::<D2Q9, f64, _>::new(Grid::new_2d(256, 256).unwrap(), Bgk::new(0.6).unwrap());
+    assert_eq!(small.streaming(), Streaming::TwoLattice);
+    let mut large =
+        Simulation::<D2Q9, f64, _>::new(Grid::new_2d(1024, 300).unwrap(), Bgk::new(0.6).unwrap());
+    assert_eq!(large.streaming(), Streaming::InPlace);
+    large.step();
+    assert_eq!(large.populations().layout(), Layout::Pushed);
+    assert_eq!(Streaming::Auto.resolve(8 << 20), Streaming::InPlace);
+    assert_eq!(
+        Streaming::Auto.resolve((8 << 20) - 1),
+        Streaming::TwoLattice
+    );
+    assert_eq!(
+        Streaming::TwoLattice.resolve(1 << 40),
+        Streaming::TwoLattice
     );
 }
