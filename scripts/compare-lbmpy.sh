@@ -1,38 +1,93 @@
 #!/usr/bin/env bash
-# Runs the lbmpy peer benchmark (../shared/peers) and `conduit bench` one after the other on the same
-# machine, D2Q9, same size, precision, thread count and relaxation rate (omega = 1.8), and prints both
-# medians and their ratio. Environment: N (1024), PREC (f64), THREADS (1), REPS (3), OPS (srt).
+# Side by side with lbmpy 2.1.1 (the code generator behind waLBerla), D2Q9, omega = 1.8: for each
+# configuration (operator x N x precision x threads) REPS rounds, each round one lbmpy repetition
+# (scripts/lbmpy_bench.py: its full periodic step and its bare kernel, each timed for MIN_TIME s
+# after waiting for a quiet machine; loadguard.py) and then one `conduit bench`, so that both see
+# the same machine state; medians over the rounds. Prints a markdown table, and with
+# TABLE=docs/performance.md replaces the table between its "compare-lbmpy" markers.
+#
+# Environment (lists are comma-separated): OPS (srt; srt, trt, kbc), N (1024), PREC (f64),
+# THREADS (1), REPS (3), STREAMING (auto: what `conduit bench` uses by default), MIN_TIME (1),
+# TARGET (auto: AVX-512 where the CPU has it, AVX2 otherwise), TABLE (unset: print only),
+# CONDUIT (a built `conduit` binary to use instead of building one).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
-peers=${PEERS:-$root/../shared/peers}
 work=${WORK:-/tmp/lbm-peers}
-n=${N:-1024}
-prec=${PREC:-f64}
-threads=${THREADS:-1}
-reps=${REPS:-3}
 ops=${OPS:-srt}
+sizes=${N:-1024}
+precs=${PREC:-f64}
+threads_list=${THREADS:-1}
+reps=${REPS:-3}
+streaming=${STREAMING:-auto}
+min_time=${MIN_TIME:-1}
+target=${TARGET:-auto}
 
 if [ ! -x "$work/.venv/bin/python" ]; then
     py=$(command -v python3.12 || ls /root/.pyenv/versions/3.12.*/bin/python3 2>/dev/null | head -1)
     [ -n "$py" ] || { echo "lbmpy 2.1.1 needs Python >= 3.12" >&2; exit 1; }
-    rm -rf "$work" && cp -r "$peers" "$work" && chmod -R u+w "$work"
+    rm -rf "$work" && mkdir -p "$work"
     "$py" -m venv "$work/.venv"
     "$work/.venv/bin/pip" install -q lbmpy==2.1.1 pystencils==2.1 py-cpuinfo
 fi
-cargo build --release -q -p conduit-app
+cp "$root/scripts/lbmpy_bench.py" "$root/scripts/loadguard.py" "$work/"
+if [ -n "${CONDUIT:-}" ]; then
+    conduit=$CONDUIT
+else
+    cargo build --release -q -p conduit-app
+    conduit="$root/target/release/conduit"
+fi
 
-echo "== lbmpy (${ops}, ${n}^2, ${prec}, ${threads} thread(s))"
-(cd "$work" && .venv/bin/python lbmpy_bench.py --ops "$ops" --sizes "$n" --prec "$prec" \
-    --threads "$threads" --reps "$reps" | tail -n +4)
+median() { sort -g | awk '{a[NR] = $1} END {print a[int((NR + 1) / 2)]}'; }
 
+rows=()
 for op in ${ops//,/ }; do
-    case $op in srt) ours=bgk ;; trt) ours=trt ;; *) continue ;; esac
-    runs=()
-    for _ in $(seq "$reps"); do
-        runs+=("$("$root/target/release/conduit" bench --n "$n" --precision "$prec" --threads "$threads" \
-            --operator "$ours" --tau 0.5555555555555556 --json | tail -1 |
-            python3 -c 'import json,sys; print(json.load(sys.stdin)["mlups"])')")
+    case $op in srt) ours=bgk ;; trt) ours=trt ;; kbc) ours=kbc ;; *) echo "OPS: $op is not srt, trt or kbc" >&2; exit 2 ;; esac
+    for n in ${sizes//,/ }; do
+        for prec in ${precs//,/ }; do
+            for t in ${threads_list//,/ }; do
+                step=() kernel=() mine=() used=""
+                for _ in $(seq "$reps"); do
+                    rm -f "$work/round.json"
+                    (cd "$work" && .venv/bin/python lbmpy_bench.py --ops "$op" --sizes "$n" --prec "$prec" \
+                        --threads "$t" --reps 1 --min-time "$min_time" --target "$target" \
+                        --json "$work/round.json" > /dev/null)
+                    step+=("$(python3 -c 'import json,sys; print(json.loads(open(sys.argv[1]).readline())["step_mlups"])' "$work/round.json")")
+                    kernel+=("$(python3 -c 'import json,sys; print(json.loads(open(sys.argv[1]).readline())["kernel_mlups"])' "$work/round.json")")
+                    line=$("$conduit" --threads "$t" --json bench --n "$n" --precision "$prec" \
+                        --operator "$ours" --tau 0.5555555555555556 --streaming "$streaming" | tail -1)
+                    mine+=("$(python3 -c 'import json,sys; print(json.loads(sys.argv[1])["mlups"])' "$line")")
+                    used=$(python3 -c 'import json,sys; print(json.loads(sys.argv[1])["details"]["streaming_used"])' "$line")
+                done
+                s=$(printf '%s\n' "${step[@]}" | median)
+                k=$(printf '%s\n' "${kernel[@]}" | median)
+                m=$(printf '%s\n' "${mine[@]}" | median)
+                rows+=("$(python3 -c 'import sys
+op, ours, prec, n, t, used, s, k, m = sys.argv[1:]
+s, k, m = float(s), float(k), float(m)
+print(f"| {op} / {ours} ({used}) | {prec} | {n}^2 | {t} | {s:.1f} | {k:.1f} | {m:.1f} | {m / s:.2f} | {m / k:.2f} |")' \
+                    "$op" "$ours" "$prec" "$n" "$t" "$used" "$s" "$k" "$m")")
+                echo "${rows[-1]}" >&2
+            done
+        done
     done
-    median=$(printf '%s\n' "${runs[@]}" | sort -g | sed -n "$(( (reps + 1) / 2 ))p")
-    echo "== conduit bench ${ours}: median ${median} MLUPS (runs: ${runs[*]})"
 done
+
+header="| lbmpy / ours (streaming) | precision | N | threads | lbmpy step | lbmpy kernel | conduit bench | ours / step | ours / kernel |
+|---|---|---|---|---|---|---|---|---|"
+table=$(printf '%s\n' "$header" "${rows[@]}")
+echo "$table"
+if [ -n "${TABLE:-}" ]; then
+    stamp="Measured $(date -u +%Y-%m-%d) by \`OPS=$ops N=$sizes PREC=$precs THREADS=$threads_list REPS=$reps STREAMING=$streaming scripts/compare-lbmpy.sh\`, medians of $reps alternating rounds, on: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs), $(nproc) cores."
+    python3 - "$TABLE" "$stamp" "$table" <<'EOF'
+import sys
+path, stamp, table = sys.argv[1:]
+text = open(path).read()
+begin, end = "<!-- compare-lbmpy begin -->", "<!-- compare-lbmpy end -->"
+block = f"{begin}\n{stamp}\n\n{table}\n{end}"
+if begin in text:
+    text = text[: text.index(begin)] + block + text[text.index(end) + len(end):]
+else:
+    text = text.rstrip("\n") + "\n\n" + block + "\n"
+open(path, "w").write(text)
+EOF
+fi

@@ -226,9 +226,11 @@ fn memory_check(scene: &Scene, derived: &Derived) -> Result<()> {
     } else {
         scene.particles.force_models.len() as u128
     };
-    // Two lattices of nine f64 populations (with their halo), flags and coupling per cell.
-    let per_cell = 2 * 9 * 8 + 16;
+    // One or two lattices of nine f64 populations (with their halo), flags and coupling per
+    // cell.
     let cells = (derived.nx as u128 + 2) * (derived.ny as u128 + 2);
+    let buffers = lbm_core::Streaming::from(scene.lattice.streaming).buffers(cells * 9 * 8);
+    let per_cell = buffers as u128 * 9 * 8 + 16;
     let samples = (derived.steps / derived.trajectory_every + 2) as u128 * disks * models;
     let bytes = models * cells * per_cell + samples * std::mem::size_of::<super::Sample>() as u128;
     crate::memory::ensure_fits(

@@ -9,7 +9,7 @@ use super::blank_report;
 use super::plot::{Panel, Series};
 use super::settling::{DEFAULT_TAU, SettlingCase, settled, terminal_velocity, write_trajectories};
 use super::{OperatorArgs, check_above};
-use crate::dispatch::LatticeArg;
+use crate::dispatch::{LatticeArg, StreamingArg};
 use crate::report::Report;
 
 /// Reference of the sedimentation case.
@@ -206,8 +206,19 @@ pub fn sedimentation(
 
 /// `conduit validate dkt`: closest approach, the time the pair's order flips, no overlap.
 pub fn dkt(n: usize, duration: f64, out: Option<&Path>) -> Result<Report> {
+    dkt_streaming(n, duration, out, StreamingArg::default())
+}
+
+/// [`dkt`] with the streaming scheme `streaming`.
+pub fn dkt_streaming(
+    n: usize,
+    duration: f64,
+    out: Option<&Path>,
+    streaming: StreamingArg,
+) -> Result<Report> {
     let case = SettlingCase {
         duration,
+        streaming,
         ..SettlingCase::dkt()
     };
     let run = case.run(n, 20)?;
@@ -427,6 +438,9 @@ pub struct DktArgs {
     /// Write trajectories.csv here.
     #[arg(long)]
     pub out: Option<std::path::PathBuf>,
+    /// Streaming scheme (the same results bit for bit).
+    #[arg(long, value_enum, default_value_t = StreamingArg::default())]
+    pub streaming: StreamingArg,
 }
 
 /// `conduit validate sedimentation`.
@@ -442,7 +456,7 @@ pub fn dkt_command(a: &DktArgs) -> Result<Report> {
             a.duration
         );
     }
-    dkt(a.n, a.duration, a.out.as_deref())
+    dkt_streaming(a.n, a.duration, a.out.as_deref(), a.streaming)
 }
 
 #[cfg(test)]

@@ -197,3 +197,55 @@ fn the_shear_layer_passes_with_its_defaults() {
     assert_eq!(v["operator"], "kbc");
     assert_eq!(v["passed"], true);
 }
+
+/// Every validation case gives the same result streaming in place as with two lattices: the
+/// same error metrics to the last bit, the same verdict (small configurations of each case:
+/// the periodic wraps, walls with the corner rule, Zou-He and bounce-back inlets, the
+/// interpolated cylinder, the entropic operator's alpha solve, resolved disks).
+#[test]
+fn every_validation_case_gives_the_same_result_streaming_in_place() {
+    let cases: [&[&str]; 9] = [
+        &["taylor-green", "--n", "24", "--lattice", "d3q19"],
+        &["taylor-green", "--n", "32"],
+        &["poiseuille", "--n", "16"],
+        &["couette"],
+        &["cavity", "--n", "33", "--re", "100"],
+        &["cylinder", "--case", "2d-1", "--n", "8"],
+        &[
+            "shear-layer",
+            "--n",
+            "32",
+            "--operator",
+            "entropic",
+            "--periods",
+            "0.25",
+        ],
+        &["sedimentation", "--n", "6,8", "--duration", "0.05"],
+        &["dkt", "--n", "6", "--duration", "0.2"],
+    ];
+    for args in cases {
+        let run = |streaming: &str| {
+            let mut all = vec!["--json", "validate"];
+            all.extend_from_slice(args);
+            all.extend_from_slice(&["--streaming", streaming]);
+            let out = conduit(&all);
+            let text = String::from_utf8_lossy(&out.stdout).into_owned();
+            let last = text.lines().last().unwrap_or_default().to_owned();
+            let v: serde_json::Value = serde_json::from_str(&last)
+                .unwrap_or_else(|e| panic!("{args:?} {streaming}: {e}: {text}"));
+            assert_eq!(v["streaming"], streaming, "{args:?}");
+            (
+                v["error"].clone(),
+                v["passed"].clone(),
+                v["stable"].clone(),
+                v["steps"].clone(),
+            )
+        };
+        let (two, one) = (run("two-lattice"), run("in-place"));
+        assert!(
+            two.0.as_object().is_some_and(|e| !e.is_empty()),
+            "{args:?}: {two:?}"
+        );
+        assert_eq!(two, one, "{args:?}");
+    }
+}
