@@ -104,6 +104,14 @@ impl Streaming {
     }
 }
 
+/// The kernels hold a cell's populations in arrays of [`MAX_Q`].
+fn assert_supported<L: Lattice>() {
+    assert!(
+        L::Q <= MAX_Q,
+        "lattices with more than {MAX_Q} directions are not supported"
+    );
+}
+
 /// Tasks of at least ~16k cells: small grids stay on one thread instead of paying for the split.
 fn min_lines(grid: &Grid) -> usize {
     (16_384 / grid.nx()).max(1)
@@ -123,10 +131,7 @@ pub fn stream_collide_in_place<L, T, C, F>(
     C: Collision<L, T>,
     F: BodyForce<T>,
 {
-    assert!(
-        L::Q <= MAX_Q,
-        "lattices with more than {MAX_Q} directions are not supported"
-    );
+    assert_supported::<L>();
     let grid = *f.grid();
     let (stride, first) = (f.row_stride(), f.interior_start());
     let level = fearless_simd::Level::new();
@@ -215,10 +220,7 @@ pub fn stream_collide<L, T, C, F>(
 {
     let grid = *src.grid();
     assert_eq!(grid, *dst.grid(), "source and destination grids differ");
-    assert!(
-        L::Q <= MAX_Q,
-        "lattices with more than {MAX_Q} directions are not supported"
-    );
+    assert_supported::<L>();
     let len = src.line_len();
     let (row_stride, interior_start) = (src.row_stride(), src.interior_start());
     let src = src.data();
