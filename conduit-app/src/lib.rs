@@ -9,7 +9,12 @@
 //! use conduit_app::dispatch::{LatticeArg, OperatorArg, OperatorSpec, PrecisionArg};
 //! use conduit_app::validate::taylor_green::TaylorGreen;
 //! let spec = OperatorSpec::new(OperatorArg::Bgk, 0.8);
-//! let job = TaylorGreen { n: 16, kernel: lbm_core::Kernel::Simd, steps: None };
+//! let job = TaylorGreen {
+//!     n: 16,
+//!     kernel: lbm_core::Kernel::Simd,
+//!     streaming: lbm_core::Streaming::Auto,
+//!     steps: None,
+//! };
 //! let run = job.run_with(LatticeArg::D2q9, PrecisionArg::F64, spec)?;
 //! assert!(run.l2_velocity < 0.03); // 1.96e-2 expected at N = 16 (refdata)
 //! # Ok::<(), anyhow::Error>(())
