@@ -46,6 +46,23 @@ fn relative_change(a: &[f64], b: &[f64]) -> f64 {
 /// 1e-4 also scales the lid boundary layer's own stress (0.081 off), 1e-3 leaves it unsteady.
 pub const CAVITY_ENTROPY_LIMIT: f64 = 2e-4;
 
+/// Below this tau - 1/2 the case switches its limiter on by default; above it, off. Without the
+/// limiter the alpha operator diverges at tau - 1/2 = 0.0121 (Re 3200, N = 129), 0.0154 (Re 5000,
+/// N = 257) and 0.0195 (Re 1000, N = 65) and holds at 0.0387 (Re 1000, N = 129) and above, where
+/// the limiter only scales the coarse grid's physical stress (Re 100, N = 33: du 0.0212 with it,
+/// 0.0100 without).
+pub const CAVITY_LIMITER_TAU_MARGIN: f64 = 0.03;
+
+/// The case's default limit at relaxation time `tau`: [`CAVITY_ENTROPY_LIMIT`] where
+/// tau - 1/2 < [`CAVITY_LIMITER_TAU_MARGIN`], no limiter (infinity) elsewhere.
+pub fn default_entropy_limit(tau: f64) -> f64 {
+    if tau - 0.5 < CAVITY_LIMITER_TAU_MARGIN {
+        CAVITY_ENTROPY_LIMIT
+    } else {
+        f64::INFINITY
+    }
+}
+
 /// Lid velocity, lattice units.
 pub const U_LID: f64 = 0.1;
 /// Reynolds numbers Ghia tabulates.
@@ -409,6 +426,20 @@ mod tests {
     }
 
     #[test]
+    fn the_limiter_is_on_by_default_only_near_tau_one_half() {
+        assert_eq!(
+            default_entropy_limit(tau_for(3200.0, 129)),
+            CAVITY_ENTROPY_LIMIT
+        );
+        assert_eq!(
+            default_entropy_limit(tau_for(1000.0, 65)),
+            CAVITY_ENTROPY_LIMIT
+        );
+        assert_eq!(default_entropy_limit(tau_for(1000.0, 129)), f64::INFINITY);
+        assert_eq!(default_entropy_limit(tau_for(100.0, 33)), f64::INFINITY);
+    }
+
+    #[test]
     fn interpolation_hits_nodes_and_walls() {
         let nodes = [1.0, 2.0, 3.0, 4.0];
         assert_eq!(interpolate(&nodes, 0.0, 10.0, 0.125), 1.0);
@@ -513,7 +544,7 @@ pub fn execute(a: &Args) -> Result<Report> {
         (None, None) => "--re with --n and --lid (refine the grid)",
     };
     let sp =
-        a.op.with_entropy_limit_default(CAVITY_ENTROPY_LIMIT)
+        a.op.with_entropy_limit_default(default_entropy_limit(tau))
             .spec(tau, source)?;
     let job = Cavity {
         n: a.n,

@@ -211,6 +211,27 @@ fn cavity_3200(op: OperatorArg, passages: f64) -> conduit_app::report::Report {
     cavity_3200_limited(op, passages, None)
 }
 
+/// Lid-driven cavity, N = 33, Re 100 (tau 0.599; Ghia, Ghia & Shin 1982, Tables I and II): the
+/// alpha operator with the case's defaults is within the case's tolerance (0.02) of Ghia's
+/// centrelines, and its limiter, which the case switches on only where tau - 1/2 < 0.03, scales
+/// no node. With the limiter at 2e-4 here it scaled the coarse grid's own shear (about 27 nodes
+/// per step) and missed the tolerance: du 0.0212, against 0.0100 without it.
+#[test]
+fn the_coarse_re100_cavity_passes_with_the_alpha_operator_and_no_limiter() {
+    use conduit_app::validate::OperatorArgs;
+    use conduit_app::validate::cavity::{Args, execute};
+    let report = execute(&Args {
+        n: 33,
+        re: 100.0,
+        op: OperatorArgs::with(OperatorArg::Entropic, PrecisionArg::F64),
+        ..Default::default()
+    })
+    .unwrap();
+    assert!(report.passed, "{:?}", report.error);
+    assert_eq!(report.details["entropic"]["entropy_limited"], 0);
+    assert!(report.details["entropic"]["entropy_limit"].is_null());
+}
+
 /// Lid-driven cavity, N = 129, Re 3200 (Ghia, Ghia & Shin 1982, Tables I and II): KBC stays
 /// finite, and after 100 lid passages its centrelines are within 0.05 of every tabulated point
 /// (measured 0.022 / 0.020). The steady state, reached at 363 passages (`conduit validate
