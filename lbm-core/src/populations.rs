@@ -274,18 +274,79 @@ impl<L: Lattice, T: Real> Populations<L, T> {
         }
     }
 
-    /// Copies rows `i` with `C[i][axis] == sign` from line `from` to line `to`, halo cells
-    /// included.
-    fn copy_rows(&mut self, from: usize, to: usize, axis: usize, sign: i32) {
+    /// Periodic across `axis` (1: y, 2: z): copies the rows [`Self::face_rows`] lists.
+    fn wrap_across(&mut self, axis: usize) {
         let cells = self.grid.nx_total();
-        for i in (0..L::Q).filter(|&i| L::C[i][axis] == sign) {
-            if !(self.has_line(i, from) && self.has_line(i, to)) {
-                continue;
+        for sign in [1, -1] {
+            for (from, to, i) in self.face_rows(axis, sign) {
+                let (src, dst) = (self.index(i, 0, from), self.index(i, 0, to));
+                self.data_mut().copy_within(src..src + cells, dst);
             }
-            let src = self.index(i, 0, from);
-            let dst = self.index(i, 0, to);
-            self.data_mut().copy_within(src..src + cells, dst);
         }
+    }
+
+    /// The rows a periodic wrap across `axis` (1: y, 2: z) copies in direction `sign`: for each
+    /// line of the cross-section (every other coordinate, halo included), the storage line of
+    /// the edge layer the values leave (n for `sign` +1, 1 for -1), that of the halo layer they
+    /// enter on the other side (0, or n + 1), and the population. A row is listed where both
+    /// lines exist in the current layout, as [`Self::wrap_y`] and [`Self::wrap_z`] copy them.
+    fn face_rows(&self, axis: usize, sign: i32) -> Vec<(usize, usize, usize)> {
+        let g = self.grid;
+        let n = match axis {
+            1 => g.ny(),
+            2 => g.nz(),
+            _ => panic!("faces are exchanged across y or z (axis 1 or 2), not {axis}"),
+        };
+        let (edge, halo) = if sign > 0 { (n, 0) } else { (1, n + 1) };
+        let line = |layer: usize, k: usize| match axis {
+            1 => g.line_total(layer, k),
+            _ => g.line_total(k, layer),
+        };
+        let cross = if axis == 1 {
+            g.nz_total()
+        } else {
+            g.ny_total()
+        };
+        let mut rows = Vec::new();
+        for k in 0..cross {
+            let (from, to) = (line(edge, k), line(halo, k));
+            for i in (0..L::Q).filter(|&i| L::C[i][axis] == sign) {
+                if self.has_line(i, from) && self.has_line(i, to) {
+                    rows.push((from, to, i));
+                }
+            }
+        }
+        rows
+    }
+
+    /// Appends to `out` the populations that leave this domain through its side across `axis`
+    /// (1: y, 2: z) in direction `sign` (+1: the high side): those with `C[i][axis] == sign` of
+    /// the edge layer, halo cells of the other axes included. A neighbouring subdomain of the
+    /// same cross-section, in the same layout, puts them into its halo with
+    /// [`Self::unpack_face`]; packing and unpacking into the same domain is the periodic wrap.
+    pub fn pack_face(&self, axis: usize, sign: i32, out: &mut Vec<T>) {
+        let cells = self.grid.nx_total();
+        for (from, _, i) in self.face_rows(axis, sign) {
+            let start = self.index(i, 0, from);
+            out.extend_from_slice(&self.data()[start..start + cells]);
+        }
+    }
+
+    /// Writes `values`, packed by a neighbour's [`Self::pack_face`] with the same `axis` and
+    /// `sign`, into the halo layer they enter (0 for `sign` +1, n + 1 for -1); `None`, writing
+    /// nothing, if `values` does not hold exactly one face.
+    pub fn unpack_face(&mut self, axis: usize, sign: i32, values: &[T]) -> Option<()> {
+        let cells = self.grid.nx_total();
+        let rows = self.face_rows(axis, sign);
+        if values.len() != rows.len() * cells {
+            return None;
+        }
+        for (k, &(_, to, i)) in rows.iter().enumerate() {
+            let start = self.index(i, 0, to);
+            self.data_mut()[start..start + cells]
+                .copy_from_slice(&values[k * cells..(k + 1) * cells]);
+        }
+        Some(())
     }
 
     /// The values in the plain layout (f*_i of x in slot i of x), whatever the current one:
@@ -342,24 +403,14 @@ impl<L: Lattice, T: Real> Populations<L, T> {
     /// Periodic in y: fills the y halo lines with the opposite edge lines (after [`Self::wrap_x`],
     /// so halo corners are right). Only populations with c_y = +1 (bottom) or -1 (top) are copied.
     pub fn wrap_y(&mut self) {
-        let g = self.grid;
-        for zt in 0..g.nz_total() {
-            self.copy_rows(g.line_total(g.ny(), zt), g.line_total(0, zt), 1, 1);
-            self.copy_rows(g.line_total(1, zt), g.line_total(g.ny() + 1, zt), 1, -1);
-        }
+        self.wrap_across(1);
     }
 
     /// Periodic in z (3D only): fills the z halo layers with the opposite edge layers, after the
     /// x and y wraps. Only populations with c_z = +1 (front) or -1 (back) are copied.
     pub fn wrap_z(&mut self) {
-        let g = self.grid;
-        if g.dim() < 3 {
-            return;
-        }
-        let nz = g.nz();
-        for yt in 0..g.ny_total() {
-            self.copy_rows(g.line_total(yt, nz), g.line_total(yt, 0), 2, 1);
-            self.copy_rows(g.line_total(yt, 1), g.line_total(yt, nz + 1), 2, -1);
+        if self.grid.dim() == 3 {
+            self.wrap_across(2);
         }
     }
 }
@@ -388,6 +439,45 @@ fn advise_huge_pages<T>(_data: &[T]) {}
 mod tests {
     use super::*;
     use crate::lattice::D2Q9;
+
+    /// Packing a face and unpacking it into the opposite halo layer is the periodic wrap, in
+    /// every layout and along y and z.
+    #[test]
+    fn packed_faces_unpacked_opposite_are_the_periodic_wrap() {
+        use crate::lattice::D3Q19;
+        fn check<L: Lattice>(grid: Grid, axis: usize) {
+            let mut f = Populations::<L, f64>::new(grid);
+            for (k, v) in f.data_mut().iter_mut().enumerate() {
+                *v = k as f64;
+            }
+            for layout in [Layout::Plain, Layout::Swapped, Layout::Pushed] {
+                f.layout = layout;
+                // The axes before `axis` wrapped first, as the periodic rule orders them.
+                let mut packed = f.clone();
+                packed.wrap_x();
+                if axis == 2 {
+                    packed.wrap_y();
+                }
+                let mut wrapped = packed.clone();
+                if axis == 1 {
+                    wrapped.wrap_y();
+                } else {
+                    wrapped.wrap_z();
+                }
+                for sign in [1, -1] {
+                    let mut face = Vec::new();
+                    packed.pack_face(axis, sign, &mut face);
+                    assert!(!face.is_empty());
+                    assert_eq!(packed.unpack_face(axis, sign, &face), Some(()));
+                    assert_eq!(packed.unpack_face(axis, sign, &face[1..]), None);
+                }
+                assert_eq!(packed.data(), wrapped.data(), "{layout:?}, axis {axis}");
+            }
+        }
+        check::<D2Q9>(Grid::new_2d(7, 5).unwrap(), 1);
+        check::<D3Q19>(Grid::new_3d(4, 5, 3).unwrap(), 1);
+        check::<D3Q19>(Grid::new_3d(4, 3, 6).unwrap(), 2);
+    }
 
     /// A lattice of a megabyte or more starts on a huge-page boundary; a smaller one keeps its
     /// first interior cell of every row on a 64-byte boundary. Both hold exactly their cells.

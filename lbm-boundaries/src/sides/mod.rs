@@ -102,6 +102,17 @@ pub enum Side<T> {
     /// -f*_opp + 2 w_i rho (1 + (c_i.u)^2 / (2 cs^4) - u^2 / (2 cs^2)), u the node's velocity;
     /// more robust than Zou-He close to tau = 1/2, and the tangential velocity stays free.
     OpenPressure(T),
+    /// Filled by another rule: the face of a subdomain whose neighbour across it holds the
+    /// next cells (a domain decomposition's halo exchange, run before this rule). The rules of
+    /// the other faces treat it as the domain going on, as across a periodic side.
+    External,
+}
+
+impl<T> Side<T> {
+    /// Whether the domain goes on across this side (periodic, or a neighbouring subdomain).
+    pub fn continues(&self) -> bool {
+        matches!(self, Side::Periodic | Side::External)
+    }
 }
 
 /// The six sides of a box domain: periodic by default.
@@ -211,7 +222,7 @@ impl<T: Real> DomainSides<T> {
                 }
                 Side::Inflow(profile) => self.fill_inflow(f, face, profile, time),
                 Side::OpenPressure(rho) => self.fill_open_pressure(f, face, rho.f64()),
-                Side::Periodic | Side::Wall(_) => {}
+                Side::Periodic | Side::External | Side::Wall(_) => {}
             }
         }
     }
@@ -332,7 +343,7 @@ impl<T: Real> DomainSides<T> {
             let high = (cell[a] == n[a] - 1).then(|| Face::from_axis(a, false));
             low.into_iter().chain(high)
         });
-        let mut walls = touched.by_ref().filter(|&f| self.side(f) != Side::Periodic);
+        let mut walls = touched.by_ref().filter(|&f| !self.side(f).continues());
         match (walls.next(), walls.next()) {
             (None, _) => Corner::None,
             (Some(wall), None) if matches!(self.side(wall), Side::Wall(_)) => Corner::Wall(wall),

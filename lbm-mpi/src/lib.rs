@@ -1,0 +1,55 @@
+//! Domain decomposition for lbm-core simulations, with results identical for any rank count.
+//!
+//! A domain is cut into [`Slabs`] across y (or z in 3D), one per rank. Each rank runs an
+//! ordinary [`lbm_core::Simulation`] on its slab ([`Slabs::local_grid`]) whose halo rule is a
+//! [`SubdomainSides`]: before each fused stream-and-collide it sends the populations that leave
+//! through each cut face to the neighbour there (only those, [`lbm_core::Populations::pack_face`])
+//! and applies the domain's own sides where the slab holds them. Collision is local and the
+//! pull reads its neighbours from the halo, so every rank computes exactly what the whole
+//! domain computes on its cells: bit for bit, for any number of ranks and threads per rank.
+//!
+//! Ranks talk through a [`Transport`]: `mpi::World` (feature `mpi`: rsmpi over the system's
+//! Open MPI or MPICH, run under `mpirun`), or [`Threads`], ranks as threads of one process,
+//! which tests the decomposition on a machine without MPI.
+//!
+//! Not yet here (issue 22): cuts across x and across several axes at once, sides with inlet
+//! profiles or outflows normal to an uncut axis, the exchange overlapped with the interior
+//! update, particles, and the conduit application under `mpirun`.
+//!
+//! ```
+//! use lbm_core::{Bgk, D2Q9, Grid, Simulation};
+//! use lbm_boundaries::DomainSides;
+//! use lbm_mpi::{Slabs, SubdomainSides, Threads, Transport, interior_values};
+//!
+//! let global = Grid::new_2d(32, 24).unwrap();
+//! let slabs = Slabs::new(global, 3).unwrap();
+//! let parts: Vec<Vec<f64>> = std::thread::scope(|s| {
+//!     let ranks: Vec<_> = Threads::world(3)
+//!         .into_iter()
+//!         .map(|transport| {
+//!             s.spawn(move || {
+//!                 let rank = transport.rank();
+//!                 let halo = SubdomainSides::new(&DomainSides::<f64>::periodic(), &slabs, transport)
+//!                     .unwrap();
+//!                 let mut sim = Simulation::<D2Q9, f64, _>::new(slabs.local_grid(rank), Bgk::new(0.8).unwrap())
+//!                     .with_halo(halo);
+//!                 sim.run(10);
+//!                 interior_values(sim.populations())
+//!             })
+//!         })
+//!         .collect();
+//!     ranks.into_iter().map(|r| r.join().unwrap()).collect()
+//! });
+//! assert_eq!(slabs.assemble(&parts, 9).len(), 32 * 24 * 9);
+//! ```
+
+pub mod check;
+#[cfg(feature = "mpi")]
+pub mod mpi;
+pub mod slabs;
+pub mod subdomain;
+pub mod transport;
+
+pub use slabs::{DecompositionError, Slabs, interior_values};
+pub use subdomain::SubdomainSides;
+pub use transport::{Threads, Transport};

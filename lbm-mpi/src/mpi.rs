@@ -1,0 +1,98 @@
+//! The MPI transport (feature `mpi`): the ranks of `MPI_COMM_WORLD`, through rsmpi.
+
+use ::mpi::Tag;
+use ::mpi::topology::SimpleCommunicator;
+use ::mpi::traits::{Communicator, Destination, Source};
+
+use crate::transport::Transport;
+
+/// Tag of halo data sent towards the lower rank.
+const TO_LOW: Tag = 1;
+/// Tag of halo data sent towards the higher rank.
+const TO_HIGH: Tag = 2;
+/// Tag of a gather part.
+const GATHER: Tag = 3;
+
+/// This process's rank of `MPI_COMM_WORLD`. MPI must be initialised first (`mpi::initialize`,
+/// the returned universe kept alive while the run lasts); calls come from the thread that
+/// initialised it.
+#[derive(Debug, Clone, Copy)]
+pub struct World {
+    rank: usize,
+    size: usize,
+}
+
+impl World {
+    /// The world communicator's rank and size; `None` before MPI is initialised.
+    pub fn new() -> Option<Self> {
+        if !::mpi::environment::is_initialized() {
+            return None;
+        }
+        let world = SimpleCommunicator::world();
+        Some(Self {
+            rank: world.rank() as usize,
+            size: world.size() as usize,
+        })
+    }
+}
+
+impl Transport for World {
+    fn rank(&self) -> usize {
+        self.rank
+    }
+
+    fn size(&self) -> usize {
+        self.size
+    }
+
+    fn exchange(
+        &mut self,
+        to_low: Option<Vec<f64>>,
+        to_high: Option<Vec<f64>>,
+    ) -> (Option<Vec<f64>>, Option<Vec<f64>>) {
+        let world = SimpleCommunicator::world();
+        let n = self.size;
+        let (low, high) = ((self.rank + n - 1) % n, (self.rank + 1) % n);
+        // An empty message stands for `None`: a face always holds values.
+        let (to_low, to_high) = (to_low.unwrap_or_default(), to_high.unwrap_or_default());
+        let (from_low, from_high) = ::mpi::request::scope(|scope| {
+            let low_send = world.process_at_rank(low as i32).immediate_send_with_tag(
+                scope,
+                &to_low[..],
+                TO_LOW,
+            );
+            let high_send = world.process_at_rank(high as i32).immediate_send_with_tag(
+                scope,
+                &to_high[..],
+                TO_HIGH,
+            );
+            let (from_high, _) = world
+                .process_at_rank(high as i32)
+                .receive_vec_with_tag::<f64>(TO_LOW);
+            let (from_low, _) = world
+                .process_at_rank(low as i32)
+                .receive_vec_with_tag::<f64>(TO_HIGH);
+            low_send.wait();
+            high_send.wait();
+            (from_low, from_high)
+        });
+        let some = |v: Vec<f64>| (!v.is_empty()).then_some(v);
+        (some(from_low), some(from_high))
+    }
+
+    fn gather(&mut self, values: Vec<f64>) -> Option<Vec<Vec<f64>>> {
+        let world = SimpleCommunicator::world();
+        if self.rank != 0 {
+            world.process_at_rank(0).send_with_tag(&values[..], GATHER);
+            return None;
+        }
+        let mut parts = vec![values];
+        for k in 1..self.size {
+            let (part, _) = world
+                .process_at_rank(k as i32)
+                .receive_vec_with_tag::<f64>(GATHER);
+            parts.push(part);
+        }
+        Some(parts)
+    }
+}

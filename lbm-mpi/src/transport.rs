@@ -1,0 +1,163 @@
+//! How ranks exchange halo data: the [`Transport`] trait, and [`Threads`], ranks as threads of
+//! one process (for tests and machines without MPI; MPI itself is `mpi::World`, feature `mpi`).
+
+use std::sync::Mutex;
+use std::sync::mpsc::{Receiver, Sender, channel};
+
+/// The ranks of a decomposed run, as one rank sees them. Values travel as f64, which holds f32
+/// and f64 populations exactly.
+pub trait Transport: Send + Sync {
+    /// This rank, `0..size`.
+    fn rank(&self) -> usize;
+
+    /// Number of ranks.
+    fn size(&self) -> usize;
+
+    /// Sends `to_low` to rank `rank - 1` and `to_high` to rank `rank + 1` (both modulo `size`,
+    /// so rank 0's low neighbour is the last rank) and returns what those ranks sent towards
+    /// this one: (from the low neighbour, from the high neighbour). A `None` side sends
+    /// nothing, and receives nothing where the neighbour sends nothing towards it.
+    fn exchange(
+        &mut self,
+        to_low: Option<Vec<f64>>,
+        to_high: Option<Vec<f64>>,
+    ) -> (Option<Vec<f64>>, Option<Vec<f64>>);
+
+    /// Every rank's `values` on rank 0, in rank order; `None` on the other ranks.
+    fn gather(&mut self, values: Vec<f64>) -> Option<Vec<Vec<f64>>>;
+}
+
+/// A message between two ranks: its kind and its values.
+type Message = (Tag, Option<Vec<f64>>);
+
+/// What a message carries.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Tag {
+    /// Halo data sent towards the lower rank.
+    ToLow,
+    /// Halo data sent towards the higher rank.
+    ToHigh,
+    /// A part of a gather.
+    Gather,
+}
+
+/// One rank of a set of ranks that are threads of one process, joined by channels (one per
+/// ordered pair of ranks, so messages between two ranks keep their order).
+#[derive(Debug)]
+pub struct Threads {
+    rank: usize,
+    to: Vec<Sender<Message>>,
+    from: Vec<Mutex<Receiver<Message>>>,
+}
+
+impl Threads {
+    /// `size` ranks, rank k at index k: give each to its own thread.
+    pub fn world(size: usize) -> Vec<Threads> {
+        assert!(size > 0, "at least one rank");
+        // channels[a][b] carries messages from a to b.
+        let mut senders: Vec<Vec<Sender<Message>>> = (0..size).map(|_| Vec::new()).collect();
+        let mut receivers: Vec<Vec<Mutex<Receiver<Message>>>> =
+            (0..size).map(|_| Vec::new()).collect();
+        for sender in &mut senders {
+            // In order of the sender, so that receivers[b][a] receives from a.
+            for receiver in &mut receivers {
+                let (tx, rx) = channel();
+                sender.push(tx);
+                receiver.push(Mutex::new(rx));
+            }
+        }
+        senders
+            .into_iter()
+            .zip(receivers)
+            .enumerate()
+            .map(|(rank, (to, from))| Threads { rank, to, from })
+            .collect()
+    }
+
+    fn send(&self, rank: usize, message: Message) {
+        self.to[rank]
+            .send(message)
+            .expect("a rank stopped while its neighbours still exchange");
+    }
+
+    fn receive(&self, rank: usize, tag: Tag) -> Option<Vec<f64>> {
+        let (got, values) = self.from[rank]
+            .lock()
+            .expect("a rank's receiver is used by that rank only")
+            .recv()
+            .expect("a rank stopped while its neighbours still exchange");
+        assert_eq!(got, tag, "rank {} expected {tag:?} from {rank}", self.rank);
+        values
+    }
+}
+
+impl Transport for Threads {
+    fn rank(&self) -> usize {
+        self.rank
+    }
+
+    fn size(&self) -> usize {
+        self.to.len()
+    }
+
+    fn exchange(
+        &mut self,
+        to_low: Option<Vec<f64>>,
+        to_high: Option<Vec<f64>>,
+    ) -> (Option<Vec<f64>>, Option<Vec<f64>>) {
+        let n = self.size();
+        let (low, high) = ((self.rank + n - 1) % n, (self.rank + 1) % n);
+        // Every rank sends both messages, `None` included, before it receives: no rank waits
+        // on one that waits on it.
+        self.send(low, (Tag::ToLow, to_low));
+        self.send(high, (Tag::ToHigh, to_high));
+        // With two ranks (or one) the low and high neighbour are the same rank, which sent its
+        // message towards its low side first.
+        let from_high = self.receive(high, Tag::ToLow);
+        let from_low = self.receive(low, Tag::ToHigh);
+        (from_low, from_high)
+    }
+
+    fn gather(&mut self, values: Vec<f64>) -> Option<Vec<Vec<f64>>> {
+        self.send(0, (Tag::Gather, Some(values)));
+        (self.rank == 0).then(|| {
+            (0..self.size())
+                .map(|k| self.receive(k, Tag::Gather).expect("a gather part"))
+                .collect()
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Each rank gets its low neighbour's message for it from the low side and its high
+    /// neighbour's from the high side, for 1, 2 and 5 ranks; the gather is in rank order.
+    #[test]
+    fn neighbours_receive_what_was_sent_towards_them() {
+        for size in [1, 2, 5] {
+            let results: Vec<_> = std::thread::scope(|s| {
+                let handles: Vec<_> = Threads::world(size)
+                    .into_iter()
+                    .map(|mut t| {
+                        s.spawn(move || {
+                            let r = t.rank() as f64;
+                            let got = t.exchange(Some(vec![r, -1.0]), Some(vec![r, 1.0]));
+                            let gathered = t.gather(vec![r]);
+                            (t.rank(), got, gathered)
+                        })
+                    })
+                    .collect();
+                handles.into_iter().map(|h| h.join().unwrap()).collect()
+            });
+            for (rank, (from_low, from_high), gathered) in results {
+                let (low, high) = ((rank + size - 1) % size, (rank + 1) % size);
+                assert_eq!(from_low, Some(vec![low as f64, 1.0]), "{size} ranks");
+                assert_eq!(from_high, Some(vec![high as f64, -1.0]), "{size} ranks");
+                let expected = (0..size).map(|k| vec![k as f64]).collect::<Vec<_>>();
+                assert_eq!(gathered, (rank == 0).then_some(expected));
+            }
+        }
+    }
+}

@@ -1,0 +1,90 @@
+//! Slabs step bit for bit as the whole domain does: every interior population after the same
+//! steps, for 1 to 4 ranks (threads of this process), both streaming schemes, 2D and 3D.
+
+use lbm_boundaries::{DomainSides, Face, Side};
+use lbm_core::{D2Q9, D3Q19, Grid, Lattice, Streaming};
+use lbm_mpi::check::{differing, slab, structured_state, whole_domain};
+use lbm_mpi::{Slabs, SubdomainSides, Threads};
+
+/// Steps of every check: an odd number ends the in-place scheme in its pushed layout.
+const STEPS: u64 = 25;
+
+fn check<L: Lattice>(grid: Grid, axis: usize, sides: DomainSides<f64>, what: &str) {
+    let start = structured_state::<L>(grid);
+    for streaming in [Streaming::TwoLattice, Streaming::InPlace] {
+        let whole = whole_domain(&start, &sides, streaming, STEPS);
+        assert!(whole.iter().all(|v| v.is_finite()), "{what}");
+        for ranks in 1..=4 {
+            let slabs = Slabs::along(grid, axis, ranks).unwrap();
+            let parts: Vec<Vec<f64>> = std::thread::scope(|s| {
+                let ranks: Vec<_> = Threads::world(ranks)
+                    .into_iter()
+                    .map(|t| {
+                        let (start, sides) = (&start, &sides);
+                        s.spawn(move || slab(start, &slabs, sides, t, streaming, STEPS))
+                    })
+                    .collect();
+                ranks.into_iter().map(|r| r.join().unwrap()).collect()
+            });
+            let differ = differing(&whole, &slabs.assemble(&parts, L::Q));
+            assert_eq!(
+                differ, 0,
+                "{what}, {streaming:?}, {ranks} ranks: values that differ"
+            );
+        }
+    }
+}
+
+#[test]
+fn periodic_2d_slabs_step_as_the_whole_domain() {
+    check::<D2Q9>(
+        Grid::new_2d(24, 17).unwrap(),
+        1,
+        DomainSides::periodic(),
+        "periodic D2Q9",
+    );
+}
+
+/// A lid-driven cavity (walls on every side, the lid on the last rank, the side walls' corner
+/// links on the first and last), a channel walled across the cut, and one walled along it.
+#[test]
+fn walled_2d_slabs_step_as_the_whole_domain() {
+    let grid = Grid::new_2d(20, 13).unwrap();
+    let cavity = DomainSides::closed_box().with_wall(Face::YMax, [0.05, 0.0, 0.0]);
+    check::<D2Q9>(grid, 1, cavity, "cavity D2Q9");
+    let channel = DomainSides::closed_box()
+        .with(Face::XMin, Side::Periodic)
+        .with(Face::XMax, Side::Periodic);
+    check::<D2Q9>(grid, 1, channel, "channel D2Q9");
+    let along = DomainSides::closed_box()
+        .with(Face::YMin, Side::Periodic)
+        .with(Face::YMax, Side::Periodic);
+    check::<D2Q9>(grid, 1, along, "periodic-y channel D2Q9");
+}
+
+#[test]
+fn slabs_3d_step_as_the_whole_domain_across_y_and_z() {
+    let grid = Grid::new_3d(8, 9, 7).unwrap();
+    check::<D3Q19>(grid, 1, DomainSides::periodic(), "periodic D3Q19 across y");
+    check::<D3Q19>(grid, 2, DomainSides::periodic(), "periodic D3Q19 across z");
+    let duct = DomainSides::closed_box()
+        .with(Face::XMin, Side::Periodic)
+        .with(Face::XMax, Side::Periodic)
+        .with_wall(Face::ZMax, [0.04, 0.0, 0.0]);
+    check::<D3Q19>(grid, 1, duct.clone(), "duct D3Q19 across y");
+    check::<D3Q19>(grid, 2, duct, "duct D3Q19 across z");
+}
+
+/// An inlet profile normal to an uncut axis is refused, the face and the rule named.
+#[test]
+fn an_inlet_across_the_cut_is_refused() {
+    use lbm_boundaries::{Profile, Shape};
+    let sides = DomainSides::<f64>::closed_box().with(
+        Face::XMin,
+        Side::Inflow(Profile::new(Shape::Parabolic, 0.05)),
+    );
+    let slabs = Slabs::new(Grid::new_2d(20, 12).unwrap(), 2).unwrap();
+    let transport = Threads::world(2).remove(0);
+    let err = SubdomainSides::new(&sides, &slabs, transport).unwrap_err();
+    assert!(err.to_string().contains("XMin side (Inflow"), "{err}");
+}
