@@ -26,6 +26,7 @@ pub mod cli;
 pub mod dispatch;
 pub mod io;
 pub mod memory;
+pub mod ranks;
 pub mod refusal;
 pub mod report;
 pub mod run;

@@ -12,9 +12,15 @@ use conduit_app::io;
 use conduit_app::refusal::Refusal;
 
 fn main() -> ExitCode {
+    // MPI runs while `_universe` lives (feature `mpi`; a single process is a world of one).
+    #[cfg(feature = "mpi")]
+    let _universe = lbm_mpi::mpi::initialize();
+    // Under mpirun every rank parses and runs; only rank 0 prints.
+    let root = conduit_app::ranks::is_root();
     let json = std::env::args().any(|a| a == "--json");
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
+        Err(e) if !root => return ExitCode::from(if e.use_stderr() { 2 } else { 0 }),
         Err(e) => {
             // Help and version are answers, not refusals.
             if !e.use_stderr() {
@@ -42,6 +48,8 @@ fn main() -> ExitCode {
         None => execute(&cli),
     };
     match outcome {
+        Ok(report) if !root => ExitCode::from(u8::from(!report.passed)),
+        Err(_) if !root => ExitCode::from(2),
         Ok(report) => {
             if cli.json {
                 match serde_json::to_string(&report) {

@@ -96,3 +96,12 @@ impl Transport for World {
         Some(parts)
     }
 }
+
+/// MPI's environment: MPI runs while it lives.
+pub use ::mpi::environment::Universe;
+
+/// Initialises MPI (once per process; `None` if it was already initialised). Keep the universe
+/// alive for as long as ranks exchange: dropping it finalises MPI.
+pub fn initialize() -> Option<Universe> {
+    ::mpi::initialize()
+}

@@ -1,6 +1,8 @@
 //! The halo rule of one slab: the halo exchange with the neighbouring slabs, then the domain's
 //! own sides where this slab holds them.
 
+use std::time::{Duration, Instant};
+
 use lbm_boundaries::{DomainSides, Face, Side};
 use lbm_core::{HaloRule, Lattice, Populations, Real};
 
@@ -31,6 +33,8 @@ pub struct SubdomainSides<T, X> {
     exchange: [bool; 2],
     /// Whether x (and, for a cut across z, y) is wrapped before the exchange.
     wrap_before: [bool; 2],
+    /// Time spent in the exchange so far: packing, transport and unpacking.
+    exchange_time: Duration,
 }
 
 impl<T: Real, X: Transport> SubdomainSides<T, X> {
@@ -77,6 +81,7 @@ impl<T: Real, X: Transport> SubdomainSides<T, X> {
             axis,
             exchange,
             wrap_before,
+            exchange_time: Duration::ZERO,
         })
     }
 
@@ -90,8 +95,15 @@ impl<T: Real, X: Transport> SubdomainSides<T, X> {
         &mut self.transport
     }
 
+    /// Seconds this slab has spent exchanging faces (packing, waiting for and unpacking its
+    /// neighbours' data) since it was built.
+    pub fn exchange_seconds(&self) -> f64 {
+        self.exchange_time.as_secs_f64()
+    }
+
     /// Sends the faces across the cut and receives the neighbours' into the halo.
     fn exchange<L: Lattice>(&mut self, f: &mut Populations<L, T>) {
+        let start = Instant::now();
         let axis = self.axis;
         let pack = |sign: i32| {
             let mut values = Vec::new();
@@ -120,6 +132,7 @@ impl<T: Real, X: Transport> SubdomainSides<T, X> {
                 });
             }
         }
+        self.exchange_time += start.elapsed();
     }
 }
 

@@ -2,6 +2,8 @@
 //! stepping against that kernel on the scene's grid.
 
 pub mod command;
+#[cfg(feature = "mpi")]
+pub mod decomposed;
 pub mod median;
 pub mod scene;
 
@@ -29,13 +31,23 @@ pub fn periodic_box<L: Lattice, T: Real, C: Collision<L, T>>(
     collision: C,
     kernel: Kernel,
 ) -> Result<Simulation<L, T, C>> {
-    let (kx, ky) = (
-        2.0 * std::f64::consts::PI / grid.nx() as f64,
-        2.0 * std::f64::consts::PI / grid.ny() as f64,
-    );
     let mut sim = Simulation::new(grid, collision).with_kernel(kernel);
-    sim.populations_mut().fill_equilibrium(|x, y, _| {
-        let (x, y) = (x as f64 * kx, y as f64 * ky);
+    fill_vortex(sim.populations_mut(), grid, [0; 3]);
+    Ok(sim)
+}
+
+/// Fills `f`, the part of periodic box `global` from cell `offset` on, with the vortex flow.
+pub fn fill_vortex<L: Lattice, T: Real>(
+    f: &mut lbm_core::Populations<L, T>,
+    global: Grid,
+    offset: [usize; 3],
+) {
+    let (kx, ky) = (
+        2.0 * std::f64::consts::PI / global.nx() as f64,
+        2.0 * std::f64::consts::PI / global.ny() as f64,
+    );
+    f.fill_equilibrium(|x, y, _| {
+        let (x, y) = ((x + offset[0]) as f64 * kx, (y + offset[1]) as f64 * ky);
         (
             T::one(),
             [
@@ -45,7 +57,6 @@ pub fn periodic_box<L: Lattice, T: Real, C: Collision<L, T>>(
             ],
         )
     });
-    Ok(sim)
 }
 
 /// Default number of timed steps: about 2e8 updates, at least 10.
@@ -82,6 +93,10 @@ pub struct BenchRun {
     pub stable: bool,
     /// The streaming scheme that ran (`auto` decided).
     pub streaming: &'static str,
+    /// MPI ranks the box was cut across (1: not decomposed).
+    pub ranks: usize,
+    /// Seconds per step the slowest rank spent exchanging halo faces (decomposed runs only).
+    pub exchange_seconds_per_step: Option<f64>,
 }
 
 impl Job for Bench {
@@ -95,6 +110,10 @@ impl Job for Bench {
             Some((nx, ny)) => Grid::new_2d(nx, ny)?,
             None => Grid::cube(L::D, self.n)?,
         };
+        #[cfg(feature = "mpi")]
+        if let Some(world) = crate::ranks::world() {
+            return decomposed::run(&self, grid, collision, world);
+        }
         let mut sim =
             periodic_box::<L, T, C>(grid, collision, self.kernel)?.with_streaming(self.streaming);
         sim.run(3.min(self.steps));
@@ -109,6 +128,8 @@ impl Job for Bench {
             bytes_per_update: 2 * L::Q * std::mem::size_of::<T>(),
             stable: sim.health(lbm_core::health::DEFAULT_MACH_LIMIT).is_ok(),
             streaming: sim.streaming().name(),
+            ranks: 1,
+            exchange_seconds_per_step: None,
         })
     }
 }
@@ -127,7 +148,14 @@ pub fn report(run: &BenchRun, n: usize, steps: u64) -> Report {
         "bytes_per_update": run.bytes_per_update,
         "effective_bandwidth_gb_s": gbs,
         "streaming_used": run.streaming,
+        "ranks": run.ranks,
     });
+    if let (Some(seconds), Some(details)) = (
+        run.exchange_seconds_per_step,
+        report.details.as_object_mut(),
+    ) {
+        details.insert("exchange_seconds_per_step".into(), seconds.into());
+    }
     report
 }
 

@@ -61,6 +61,9 @@ fn bench_reports_mlups() {
     assert_eq!(v["case"], "bench");
     assert_eq!(v["threads"], 1);
     assert!(v["mlups"].as_f64().unwrap() > 0.0);
+    // Not under mpirun: one rank, no exchange.
+    assert_eq!(v["details"]["ranks"], 1);
+    assert!(v["details"].get("exchange_seconds_per_step").is_none());
 }
 
 /// `--nx --ny`: a conduit-shaped periodic box, so a scene's MLUPS compare on the same grid.
