@@ -274,30 +274,35 @@ impl<L: Lattice, T: Real> Populations<L, T> {
         }
     }
 
-    /// Periodic across `axis` (1: y, 2: z): copies the rows [`Self::face_rows`] lists.
+    /// Periodic across `axis` (1: y, 2: z): copies the runs [`Self::face_runs`] lists.
     fn wrap_across(&mut self, axis: usize) {
-        let cells = self.grid.nx_total();
         for sign in [1, -1] {
-            for (from, to, i) in self.face_rows(axis, sign) {
-                let (src, dst) = (self.index(i, 0, from), self.index(i, 0, to));
-                self.data_mut().copy_within(src..src + cells, dst);
+            for (src, dst, len) in self.face_runs(axis, sign) {
+                self.data_mut().copy_within(src..src + len, dst);
             }
         }
     }
 
-    /// The rows a periodic wrap across `axis` (1: y, 2: z) copies in direction `sign`: for each
-    /// line of the cross-section (every other coordinate, halo included), the storage line of
-    /// the edge layer the values leave (n for `sign` +1, 1 for -1), that of the halo layer they
-    /// enter on the other side (0, or n + 1), and the population. A row is listed where both
-    /// lines exist in the current layout, as [`Self::wrap_y`] and [`Self::wrap_z`] copy them.
-    fn face_rows(&self, axis: usize, sign: i32) -> Vec<(usize, usize, usize)> {
+    /// What a periodic wrap across `axis` (0: x, 1: y, 2: z) copies in direction `sign`: the
+    /// populations with `C[i][axis] == sign` of the edge layer they leave (n for `sign` +1, 1
+    /// for -1) into the halo layer they enter on the other side (0, or n + 1), as runs (source
+    /// index, destination index, length) of [`Self::data`]. Across y or z a run is a row of the
+    /// layer's lines, halo cells included; across x one value per line. A run is listed where
+    /// both its lines exist in the current layout, as the wraps copy them.
+    fn face_runs(&self, axis: usize, sign: i32) -> Vec<(usize, usize, usize)> {
         let g = self.grid;
-        let n = match axis {
-            1 => g.ny(),
-            2 => g.nz(),
-            _ => panic!("faces are exchanged across y or z (axis 1 or 2), not {axis}"),
-        };
+        let n = [g.nx(), g.ny(), g.nz()][axis];
         let (edge, halo) = if sign > 0 { (n, 0) } else { (1, n + 1) };
+        let populations = (0..L::Q).filter(|&i| L::C[i][axis] == sign);
+        let mut runs = Vec::new();
+        if axis == 0 {
+            for r in 0..g.lines() {
+                for i in populations.clone().filter(|&i| self.has_line(i, r)) {
+                    runs.push((self.index(i, edge, r), self.index(i, halo, r), 1));
+                }
+            }
+            return runs;
+        }
         let line = |layer: usize, k: usize| match axis {
             1 => g.line_total(layer, k),
             _ => g.line_total(k, layer),
@@ -307,28 +312,27 @@ impl<L: Lattice, T: Real> Populations<L, T> {
         } else {
             g.ny_total()
         };
-        let mut rows = Vec::new();
+        let cells = g.nx_total();
         for k in 0..cross {
             let (from, to) = (line(edge, k), line(halo, k));
-            for i in (0..L::Q).filter(|&i| L::C[i][axis] == sign) {
+            for i in populations.clone() {
                 if self.has_line(i, from) && self.has_line(i, to) {
-                    rows.push((from, to, i));
+                    runs.push((self.index(i, 0, from), self.index(i, 0, to), cells));
                 }
             }
         }
-        rows
+        runs
     }
 
     /// Appends to `out` the populations that leave this domain through its side across `axis`
-    /// (1: y, 2: z) in direction `sign` (+1: the high side): those with `C[i][axis] == sign` of
-    /// the edge layer, halo cells of the other axes included. A neighbouring subdomain of the
-    /// same cross-section, in the same layout, puts them into its halo with
-    /// [`Self::unpack_face`]; packing and unpacking into the same domain is the periodic wrap.
+    /// (0: x, 1: y, 2: z) in direction `sign` (+1: the high side): those with
+    /// `C[i][axis] == sign` of the edge layer, halo cells of the other axes included. A
+    /// neighbouring subdomain of the same cross-section, in the same layout, puts them into its
+    /// halo with [`Self::unpack_face`]; packing and unpacking into the same domain is the
+    /// periodic wrap.
     pub fn pack_face(&self, axis: usize, sign: i32, out: &mut Vec<T>) {
-        let cells = self.grid.nx_total();
-        for (from, _, i) in self.face_rows(axis, sign) {
-            let start = self.index(i, 0, from);
-            out.extend_from_slice(&self.data()[start..start + cells]);
+        for (src, _, len) in self.face_runs(axis, sign) {
+            out.extend_from_slice(&self.data()[src..src + len]);
         }
     }
 
@@ -336,15 +340,14 @@ impl<L: Lattice, T: Real> Populations<L, T> {
     /// `sign`, into the halo layer they enter (0 for `sign` +1, n + 1 for -1); `None`, writing
     /// nothing, if `values` does not hold exactly one face.
     pub fn unpack_face(&mut self, axis: usize, sign: i32, values: &[T]) -> Option<()> {
-        let cells = self.grid.nx_total();
-        let rows = self.face_rows(axis, sign);
-        if values.len() != rows.len() * cells {
+        let runs = self.face_runs(axis, sign);
+        if values.len() != runs.iter().map(|r| r.2).sum::<usize>() {
             return None;
         }
-        for (k, &(_, to, i)) in rows.iter().enumerate() {
-            let start = self.index(i, 0, to);
-            self.data_mut()[start..start + cells]
-                .copy_from_slice(&values[k * cells..(k + 1) * cells]);
+        let mut k = 0;
+        for (_, dst, len) in runs {
+            self.data_mut()[dst..dst + len].copy_from_slice(&values[k..k + len]);
+            k += len;
         }
         Some(())
     }
@@ -441,7 +444,7 @@ mod tests {
     use crate::lattice::D2Q9;
 
     /// Packing a face and unpacking it into the opposite halo layer is the periodic wrap, in
-    /// every layout and along y and z.
+    /// every layout and across x, y and z.
     #[test]
     fn packed_faces_unpacked_opposite_are_the_periodic_wrap() {
         use crate::lattice::D3Q19;
@@ -454,15 +457,17 @@ mod tests {
                 f.layout = layout;
                 // The axes before `axis` wrapped first, as the periodic rule orders them.
                 let mut packed = f.clone();
-                packed.wrap_x();
+                if axis > 0 {
+                    packed.wrap_x();
+                }
                 if axis == 2 {
                     packed.wrap_y();
                 }
                 let mut wrapped = packed.clone();
-                if axis == 1 {
-                    wrapped.wrap_y();
-                } else {
-                    wrapped.wrap_z();
+                match axis {
+                    0 => wrapped.wrap_x(),
+                    1 => wrapped.wrap_y(),
+                    _ => wrapped.wrap_z(),
                 }
                 for sign in [1, -1] {
                     let mut face = Vec::new();
@@ -474,7 +479,9 @@ mod tests {
                 assert_eq!(packed.data(), wrapped.data(), "{layout:?}, axis {axis}");
             }
         }
+        check::<D2Q9>(Grid::new_2d(7, 5).unwrap(), 0);
         check::<D2Q9>(Grid::new_2d(7, 5).unwrap(), 1);
+        check::<D3Q19>(Grid::new_3d(4, 5, 3).unwrap(), 0);
         check::<D3Q19>(Grid::new_3d(4, 5, 3).unwrap(), 1);
         check::<D3Q19>(Grid::new_3d(4, 3, 6).unwrap(), 2);
     }

@@ -1,14 +1,14 @@
 //! Under `mpirun -n K`: checks that K MPI ranks step bit for bit as one whole domain, or
 //! measures the speed of a decomposed BGK run.
 //!
-//! `mpirun -n 2 target/release/examples/mpi_check` runs the checks (2D periodic and walled,
-//! 3D periodic, both streaming schemes) and exits with status 1 on any difference;
+//! `mpirun -n 2 target/release/examples/mpi_check` runs the checks (2D periodic, a cavity, the
+//! conduit's channel cut across x, 3D periodic; both streaming schemes) and exits with status 1 on any difference;
 //! `mpirun -n 2 target/release/examples/mpi_check bench N STEPS` times STEPS steps of a D2Q9
 //! BGK f64 N x N periodic domain and prints MLUPS and the halo-exchange share of the time.
 
 use std::time::Instant;
 
-use lbm_boundaries::{DomainSides, Face};
+use lbm_boundaries::{DomainSides, Face, Profile, Shape, Side};
 use lbm_core::{Bgk, D2Q9, D3Q19, Grid, Lattice, Simulation, Streaming};
 use lbm_mpi::check::{differing, slab, structured_state, whole_domain};
 use lbm_mpi::mpi::World;
@@ -84,6 +84,13 @@ fn main() {
         return;
     }
     let cavity = DomainSides::closed_box().with_wall(Face::YMax, [0.05, 0.0, 0.0]);
+    // The conduit's channel: a parabolic inflow on the first rank, an outlet on the last.
+    let channel = DomainSides::closed_box()
+        .with(
+            Face::XMin,
+            Side::Inflow(Profile::new(Shape::Parabolic, 0.04)),
+        )
+        .with(Face::XMax, Side::OpenPressure(1.0));
     let mut ok = true;
     for streaming in [Streaming::TwoLattice, Streaming::InPlace] {
         ok &= agrees::<D2Q9>(
@@ -94,6 +101,7 @@ fn main() {
             25,
         );
         ok &= agrees::<D2Q9>(Grid::new_2d(30, 23).unwrap(), 1, &cavity, streaming, 25);
+        ok &= agrees::<D2Q9>(Grid::new_2d(61, 11).unwrap(), 0, &channel, streaming, 25);
         ok &= agrees::<D3Q19>(
             Grid::new_3d(10, 9, 13).unwrap(),
             2,

@@ -1,6 +1,7 @@
 //! Domain decomposition for lbm-core simulations, with results identical for any rank count.
 //!
-//! A domain is cut into [`Slabs`] across y (or z in 3D), one per rank. Each rank runs an
+//! A domain is cut into [`Slabs`] across x, y or z (the axis with the most layers), one per
+//! rank. Each rank runs an
 //! ordinary [`lbm_core::Simulation`] on its slab ([`Slabs::local_grid`]) whose halo rule is a
 //! [`SubdomainSides`]: before each fused stream-and-collide it sends the populations that leave
 //! through each cut face to the neighbour there (only those, [`lbm_core::Populations::pack_face`])
@@ -12,9 +13,9 @@
 //! Open MPI or MPICH, run under `mpirun`), or [`Threads`], ranks as threads of one process,
 //! which tests the decomposition on a machine without MPI.
 //!
-//! Not yet here (issue 22): cuts across x and across several axes at once, sides with inlet
-//! profiles or outflows normal to an uncut axis, the exchange overlapped with the interior
-//! update, particles, and the conduit application under `mpirun`.
+//! Not yet here (issue 22): cuts across several axes at once (blocks), sides other than
+//! periodic and walls normal to an uncut axis (an inlet across the cut), the exchange overlapped
+//! with the interior update, particles, and the conduit application's `run` under `mpirun`.
 //!
 //! ```
 //! use lbm_core::{Bgk, D2Q9, Grid, Simulation};

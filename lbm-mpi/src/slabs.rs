@@ -20,9 +20,7 @@ pub enum DecompositionError {
         axis: usize,
     },
     /// An axis that slabs cannot be cut across.
-    #[error(
-        "axis = {axis} is out of range: 1 to {max} (slabs are cut across y, or z in 3D; x holds each row's SIMD blocks)"
-    )]
+    #[error("axis = {axis} is out of range: 0 to {max} (x, y, or z in 3D)")]
     Axis {
         /// Axis asked for.
         axis: usize,
@@ -65,21 +63,22 @@ pub struct Slabs {
 }
 
 impl Slabs {
-    /// Slabs across the axis (y, or z in 3D) with the most layers: the smallest face, so the
-    /// least halo data per rank.
+    /// Slabs across the axis with the most layers: the smallest face, so the least halo data per
+    /// rank. Among equals y comes first, then z, then x (whose faces are strided in memory).
     pub fn new(global: Grid, ranks: usize) -> Result<Self, DecompositionError> {
-        let axis = if global.dim() == 3 && global.nz() > global.ny() {
-            2
-        } else {
-            1
-        };
+        let mut axis = 1;
+        for a in [2, 0] {
+            if a < global.dim() && extent(&global, a) > extent(&global, axis) {
+                axis = a;
+            }
+        }
         Self::along(global, axis, ranks)
     }
 
-    /// Slabs across `axis` (1: y; 2: z, 3D only).
+    /// Slabs across `axis` (0: x, 1: y, 2: z in 3D).
     pub fn along(global: Grid, axis: usize, ranks: usize) -> Result<Self, DecompositionError> {
         let max = global.dim() - 1;
-        if !(1..=max).contains(&axis) {
+        if axis > max {
             return Err(DecompositionError::Axis { axis, max });
         }
         if ranks == 0 {
@@ -105,7 +104,7 @@ impl Slabs {
         self.global
     }
 
-    /// The axis the slabs are cut across (1: y, 2: z).
+    /// The axis the slabs are cut across (0: x, 1: y, 2: z).
     pub fn axis(&self) -> usize {
         self.axis
     }
@@ -135,10 +134,12 @@ impl Slabs {
     pub fn local_grid(&self, rank: usize) -> Grid {
         let g = self.global;
         let layers = self.layers(rank).len();
-        let grid = match (g.dim(), self.axis) {
-            (2, _) => Grid::new_2d(g.nx(), layers),
-            (_, 1) => Grid::new_3d(g.nx(), layers, g.nz()),
-            _ => Grid::new_3d(g.nx(), g.ny(), layers),
+        let mut n = [g.nx(), g.ny(), g.nz()];
+        n[self.axis] = layers;
+        let grid = if g.dim() == 2 {
+            Grid::new_2d(n[0], n[1])
+        } else {
+            Grid::new_3d(n[0], n[1], n[2])
         };
         grid.expect("a slab of a valid grid is a valid grid")
     }
@@ -174,14 +175,11 @@ impl Slabs {
             let grid = self.local_grid(rank);
             assert_eq!(part.len(), grid.cells() * q, "rank {rank}'s part");
             let [ox, oy, oz] = self.offset(rank);
-            let mut k = 0;
-            for z in 0..grid.nz() {
-                for y in 0..grid.ny() {
-                    let at = (((z + oz) * g.ny() + y + oy) * g.nx() + ox) * q;
-                    let len = grid.nx() * q;
-                    all[at..at + len].copy_from_slice(&part[k..k + len]);
-                    k += len;
-                }
+            let len = grid.nx() * q;
+            for (k, row) in part.chunks_exact(len).enumerate() {
+                let (y, z) = (k % grid.ny(), k / grid.ny());
+                let at = (((z + oz) * g.ny() + y + oy) * g.nx() + ox) * q;
+                all[at..at + len].copy_from_slice(row);
             }
         }
         all
@@ -218,7 +216,7 @@ mod tests {
         #[test]
         fn slabs_tile_the_axis(n in 1usize..200, ranks in 1usize..17) {
             let grid = Grid::new_2d(5, n).unwrap();
-            match Slabs::new(grid, ranks) {
+            match Slabs::along(grid, 1, ranks) {
                 Ok(slabs) => {
                     let mut next = 0;
                     let sizes: Vec<usize> = (0..ranks).map(|k| {
@@ -238,20 +236,18 @@ mod tests {
 
     #[test]
     fn the_longest_axis_is_cut_and_bad_input_is_refused() {
-        let tall = Grid::new_3d(8, 4, 9).unwrap();
-        assert_eq!(Slabs::new(tall, 2).unwrap().axis(), 2);
-        assert_eq!(
-            Slabs::new(Grid::new_3d(8, 9, 4).unwrap(), 2)
-                .unwrap()
-                .axis(),
-            1
-        );
+        let axis = |grid: Grid| Slabs::new(grid, 2).unwrap().axis();
+        assert_eq!(axis(Grid::new_3d(8, 4, 9).unwrap()), 2);
+        assert_eq!(axis(Grid::new_3d(8, 9, 4).unwrap()), 1);
+        assert_eq!(axis(Grid::new_3d(8, 8, 8).unwrap()), 1);
+        assert_eq!(axis(Grid::new_2d(1000, 50).unwrap()), 0);
+        assert_eq!(axis(Grid::new_2d(64, 64).unwrap()), 1);
         let err = Slabs::along(Grid::new_2d(8, 4).unwrap(), 2, 2).unwrap_err();
         assert!(
-            err.to_string().contains("axis = 2 is out of range: 1 to 1"),
+            err.to_string().contains("axis = 2 is out of range: 0 to 1"),
             "{err}"
         );
-        let err = Slabs::new(Grid::new_2d(8, 4).unwrap(), 5).unwrap_err();
+        let err = Slabs::along(Grid::new_2d(8, 4).unwrap(), 1, 5).unwrap_err();
         assert!(
             err.to_string()
                 .contains("ranks = 5 is out of range: 1 to 4"),

@@ -31,7 +31,8 @@ pub struct SubdomainSides<T, X> {
     axis: usize,
     /// Whether the slab exchanges across its low and its high cut face.
     exchange: [bool; 2],
-    /// Whether x (and, for a cut across z, y) is wrapped before the exchange.
+    /// Whether x (for a cut across y or z) and y (for a cut across z) are wrapped before the
+    /// exchange.
     wrap_before: [bool; 2],
     /// Time spent in the exchange so far: packing, transport and unpacking.
     exchange_time: Duration,
@@ -74,7 +75,7 @@ impl<T: Real, X: Transport> SubdomainSides<T, X> {
             global.side(Face::ALL[2 * a]).continues()
                 || global.side(Face::ALL[2 * a + 1]).continues()
         };
-        let wrap_before = [periodic_axis(0), axis == 2 && periodic_axis(1)];
+        let wrap_before = [axis > 0 && periodic_axis(0), axis == 2 && periodic_axis(1)];
         Ok(Self {
             sides,
             transport,

@@ -62,6 +62,38 @@ fn walled_2d_slabs_step_as_the_whole_domain() {
     check::<D2Q9>(grid, 1, along, "periodic-y channel D2Q9");
 }
 
+/// Cuts across x: periodic, and the conduit's channel (a parabolic inflow on the first rank,
+/// an open pressure outlet on the last, walls across the cut on every rank).
+#[test]
+fn slabs_across_x_step_as_the_whole_domain() {
+    use lbm_boundaries::{Profile, Shape};
+    let grid = Grid::new_2d(31, 11).unwrap();
+    check::<D2Q9>(grid, 0, DomainSides::periodic(), "periodic D2Q9 across x");
+    let conduit = DomainSides::closed_box()
+        .with(
+            Face::XMin,
+            Side::Inflow(Profile::new(Shape::Parabolic, 0.04)),
+        )
+        .with(Face::XMax, Side::OpenPressure(1.0));
+    check::<D2Q9>(grid, 0, conduit, "channel with inflow and outlet across x");
+    let zou_he = DomainSides::closed_box()
+        .with(
+            Face::XMin,
+            Side::Velocity(Profile::new(Shape::Parabolic, 0.04)),
+        )
+        .with(Face::XMax, Side::Outflow);
+    check::<D2Q9>(grid, 0, zou_he, "Zou-He inlet and outflow across x");
+    let duct = DomainSides::closed_box()
+        .with(Face::XMin, Side::Periodic)
+        .with(Face::XMax, Side::Periodic);
+    check::<D3Q19>(
+        Grid::new_3d(9, 5, 6).unwrap(),
+        0,
+        duct,
+        "duct D3Q19 across x",
+    );
+}
+
 #[test]
 fn slabs_3d_step_as_the_whole_domain_across_y_and_z() {
     let grid = Grid::new_3d(8, 9, 7).unwrap();
@@ -83,7 +115,7 @@ fn an_inlet_across_the_cut_is_refused() {
         Face::XMin,
         Side::Inflow(Profile::new(Shape::Parabolic, 0.05)),
     );
-    let slabs = Slabs::new(Grid::new_2d(20, 12).unwrap(), 2).unwrap();
+    let slabs = Slabs::along(Grid::new_2d(20, 12).unwrap(), 1, 2).unwrap();
     let transport = Threads::world(2).remove(0);
     let err = SubdomainSides::new(&sides, &slabs, transport).unwrap_err();
     assert!(err.to_string().contains("XMin side (Inflow"), "{err}");
