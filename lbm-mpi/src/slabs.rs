@@ -43,6 +43,14 @@ pub enum DecompositionError {
         /// The cut axis.
         axis: usize,
     },
+    /// A transport of another size than the slabs.
+    #[error("the transport has {transport} ranks where the domain is cut into {slabs} slabs")]
+    Ranks {
+        /// Ranks of the transport.
+        transport: usize,
+        /// Slabs of the decomposition.
+        slabs: usize,
+    },
     /// Two subdomains whose halo data do not fit (different cross-sections or layouts).
     #[error("a neighbour sent {got} values where this subdomain's face holds {expected}")]
     Face {

@@ -40,13 +40,21 @@ pub struct SubdomainSides<T, X> {
 
 impl<T: Real, X: Transport> SubdomainSides<T, X> {
     /// The halo rule of `transport`'s rank for `slabs` of a domain with sides `global`.
+    ///
+    /// Its fill panics, naming both counts, if a neighbour sends a face of another size than
+    /// this slab's (the ranks were given different grids, slabs or streaming schemes).
     pub fn new(
         global: &DomainSides<T>,
         slabs: &Slabs,
         transport: X,
     ) -> Result<Self, DecompositionError> {
         let (axis, rank, ranks) = (slabs.axis(), transport.rank(), slabs.ranks());
-        assert_eq!(transport.size(), ranks, "one rank per slab");
+        if transport.size() != ranks {
+            return Err(DecompositionError::Ranks {
+                transport: transport.size(),
+                slabs: ranks,
+            });
+        }
         let dim = slabs.global().dim();
         for face in Face::ALL {
             if face.axis() >= dim || face.axis() == axis {

@@ -120,3 +120,16 @@ fn an_inlet_across_the_cut_is_refused() {
     let err = SubdomainSides::new(&sides, &slabs, transport).unwrap_err();
     assert!(err.to_string().contains("XMin side (Inflow"), "{err}");
 }
+
+/// A transport of another size than the decomposition is refused, both counts named.
+#[test]
+fn a_transport_of_another_size_is_refused() {
+    let slabs = Slabs::new(Grid::new_2d(20, 12).unwrap(), 3).unwrap();
+    let transport = Threads::world(2).remove(0);
+    let err = SubdomainSides::new(&DomainSides::<f64>::periodic(), &slabs, transport).unwrap_err();
+    assert!(
+        err.to_string()
+            .contains("2 ranks where the domain is cut into 3"),
+        "{err}"
+    );
+}

@@ -295,8 +295,8 @@ pub struct OperatorArgs {
     /// Entropic operator: where a node's non-equilibrium entropy per unit density,
     /// sum_i [f_i ln(f_i / f^eq_i) - f_i + f^eq_i] / rho, passes this, its non-equilibrium part is
     /// scaled back to it (Brownlee, Gorban & Levesley 2008; `inf`: no limiter) [default: inf,
-    /// except `cavity` where tau - 1/2 < 0.03: 2e-4, which keeps its lid corner finite at high
-    /// Re; the limiter also scales physical stress where a coarse or viscous flow's shear passes
+    /// except `cavity` at tau below 0.53: 2e-4, which keeps its lid corner finite at high Re;
+    /// the limiter also scales physical stress where a coarse or viscous flow's shear passes
     /// the limit].
     #[arg(long, allow_negative_numbers = true)]
     pub entropy_limit: Option<f64>,
