@@ -30,7 +30,8 @@ pub enum Command {
     /// Run a validation case against its analytical or published reference.
     #[command(subcommand)]
     Validate(validate::Case),
-    /// Run the bare stream-collide kernel on a periodic box and report MLUPS.
+    /// Run the bare stream-collide kernel on a periodic box and report MLUPS (under `mpirun -n K`,
+    /// built with `--features mpi`: the box in K slabs, one per rank).
     Bench(bench::command::Args),
     /// Scene files: print the default scene.
     Scene(run::command::SceneArgs),
