@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""lbmpy / pystencils D2Q9 stream-collide throughput benchmark (MLUPS).
+"""lbmpy / pystencils D2Q9 or D3Q19 stream-collide throughput benchmark (MLUPS).
 
 Copied from ../shared/peers/lbmpy_bench.py and extended: --target picks the instruction set
 (the shared copy always generates AVX-512, which a machine without it cannot run); auto takes
@@ -58,8 +58,11 @@ from lbmpy import (LBMConfig, LBMOptimisation, LBStencil, LatticeBoltzmannStep, 
 OMEGA = 1.8  # shear relaxation rate (tau ~ 0.556, nu ~ 0.0185)
 
 
+STENCIL = "d2q9"
+
+
 def make_lbm_config(op):
-    st = LBStencil(Stencil.D2Q9)
+    st = LBStencil(Stencil.D3Q19 if STENCIL == "d3q19" else Stencil.D2Q9)
     if op == "srt":  # BGK
         return LBMConfig(stencil=st, method=Method.SRT, relaxation_rate=OMEGA, compressible=True)
     if op == "trt":  # second rate from magic number 3/16
@@ -105,7 +108,8 @@ def make_kernel_config(prec, threads, nt_stores):
 
 def bench_one(op, prec, N, threads, min_time, reps, modes, nt_stores):
     t0 = time.perf_counter()
-    step = LatticeBoltzmannStep(domain_size=(N, N), periodicity=True, name="lbm",
+    dim = 3 if STENCIL == "d3q19" else 2
+    step = LatticeBoltzmannStep(domain_size=(N,) * dim, periodicity=True, name="lbm",
                                 lbm_config=make_lbm_config(op),
                                 lbm_optimisation=LBMOptimisation(cse_global=True),
                                 config=make_kernel_config(prec, threads, nt_stores))
@@ -114,12 +118,18 @@ def bench_one(op, prec, N, threads, min_time, reps, modes, nt_stores):
     # non-trivial initial state: decaying shear wave, rho = 1
     y = (np.arange(N) + 0.5) / N
     vel = dh.cpu_arrays[step.velocity_data_name]
-    vel[1:-1, 1:-1, 0] = 0.02 * np.sin(2 * np.pi * y)[None, :]
-    vel[1:-1, 1:-1, 1] = 0.01 * np.cos(2 * np.pi * y)[:, None]
+    inner = (slice(1, -1),) * dim
+    wave = 0.02 * np.sin(2 * np.pi * y)
+    if dim == 2:
+        vel[inner + (0,)] = wave[None, :]
+        vel[inner + (1,)] = 0.01 * np.cos(2 * np.pi * y)[:, None]
+    else:
+        vel[inner + (0,)] = wave[None, :, None]
+        vel[inner + (1,)] = 0.01 * np.cos(2 * np.pi * y)[:, None, None]
     step.set_pdf_fields_from_macroscopic_values()
-    mass0 = float(np.sum(dh.cpu_arrays[step.density_data_name][1:-1, 1:-1], dtype=np.float64))
+    mass0 = float(np.sum(dh.cpu_arrays[step.density_data_name][inner], dtype=np.float64))
 
-    res = {"op": op, "prec": prec, "N": N, "threads": threads, "nt_stores": nt_stores,
+    res = {"op": op, "stencil": STENCIL, "prec": prec, "N": N, "threads": threads, "nt_stores": nt_stores,
            "build_s": round(t_build, 2)}
     loadguard.reset()
 
@@ -132,12 +142,12 @@ def bench_one(op, prec, N, threads, min_time, reps, modes, nt_stores):
 
         n = calibrate(run_step, min_time)
         med, lo, hi = timed_median(run_step, n, reps)
-        cells = N * N * n
+        cells = N ** dim * n
         res.update(step_steps=n, step_mlups=cells / med / 1e6,
                    step_mlups_min=cells / hi / 1e6, step_mlups_max=cells / lo / 1e6)
         step.post_run()
-        mass1 = float(np.sum(dh.cpu_arrays[step.density_data_name][1:-1, 1:-1], dtype=np.float64))
-        u = dh.cpu_arrays[step.velocity_data_name][1:-1, 1:-1]
+        mass1 = float(np.sum(dh.cpu_arrays[step.density_data_name][inner], dtype=np.float64))
+        u = dh.cpu_arrays[step.velocity_data_name][inner]
         res["finite"] = bool(np.isfinite(u).all())
         res["mass_rel_err"] = abs(mass1 - mass0) / mass0
 
@@ -159,7 +169,7 @@ def bench_one(op, prec, N, threads, min_time, reps, modes, nt_stores):
         run_kernel(4)
         n = calibrate(run_kernel, min_time)
         med, lo, hi = timed_median(run_kernel, n, reps)
-        cells = N * N * n
+        cells = N ** dim * n
         res.update(kernel_steps=n, kernel_mlups=cells / med / 1e6,
                    kernel_mlups_min=cells / hi / 1e6, kernel_mlups_max=cells / lo / 1e6)
     res["retries"] = STATS["retries"]
@@ -180,13 +190,16 @@ def main():
     p.add_argument("--json", default=None, help="append results (one JSON object per line)")
     p.add_argument("--target", default="auto", choices=["auto", "avx512", "avx2", "sse"],
                    help="instruction set of the generated kernels")
+    p.add_argument("--stencil", default="d2q9", choices=["d2q9", "d3q19"],
+                   help="lattice: a periodic N^2 (d2q9) or N^3 (d3q19) box")
     args = p.parse_args()
-    global TARGET
+    global TARGET, STENCIL
     TARGET = args.target
+    STENCIL = args.stencil
 
     print(f"# lbmpy {lbmpy.__version__}  pystencils {ps.__version__}  numpy {np.__version__}  "
           f"python {platform.python_version()}  cpu_count {os.cpu_count()}", flush=True)
-    print(f"# D2Q9 pull, two lattices (src/dst), periodic NxN, {cpu_target(TARGET).name} vectorised, OpenMP; "
+    print(f"# {STENCIL.upper()} pull, two lattices (src/dst), periodic N^{3 if STENCIL == 'd3q19' else 2}, {cpu_target(TARGET).name} vectorised, OpenMP; "
           f"min_time {args.min_time}s x {args.reps} reps, median [min-max] MLUPS", flush=True)
     hdr = f"{'op':9s} {'prec':4s} {'N':>5s} {'thr':>3s} {'step MLUPS (median [min-max])':>32s} " \
           f"{'kernel MLUPS (median [min-max])':>32s}  check"
