@@ -47,10 +47,10 @@ pub enum Command {
 /// Runs the parsed command (inside the thread pool the caller set up) and returns its report.
 pub fn execute(cli: &Cli) -> Result<Report> {
     let box_bench = matches!(&cli.command, Command::Bench(a) if a.scene.is_none());
-    if crate::ranks::count() > 1 && !box_bench {
+    let ranks = crate::ranks::count();
+    if ranks > 1 && !box_bench {
         anyhow::bail!(
-            "{} ranks: only `bench` on a box runs on several MPI ranks yet (run it with mpirun -n 1, or without mpirun)",
-            crate::ranks::count()
+            "{ranks} ranks: only `bench` on a box runs on several MPI ranks yet (run it with mpirun -n 1, or without mpirun)"
         );
     }
     match &cli.command {

@@ -337,19 +337,20 @@ impl<L: Lattice, T: Real> Populations<L, T> {
     }
 
     /// Writes `values`, packed by a neighbour's [`Self::pack_face`] with the same `axis` and
-    /// `sign`, into the halo layer they enter (0 for `sign` +1, n + 1 for -1); `None`, writing
-    /// nothing, if `values` does not hold exactly one face.
-    pub fn unpack_face(&mut self, axis: usize, sign: i32, values: &[T]) -> Option<()> {
+    /// `sign`, into the halo layer they enter (0 for `sign` +1, n + 1 for -1); `Err(n)`, writing
+    /// nothing, if `values` does not hold exactly one face of `n` values.
+    pub fn unpack_face(&mut self, axis: usize, sign: i32, values: &[T]) -> Result<(), usize> {
         let runs = self.face_runs(axis, sign);
-        if values.len() != runs.iter().map(|r| r.2).sum::<usize>() {
-            return None;
+        let expected = runs.iter().map(|r| r.2).sum::<usize>();
+        if values.len() != expected {
+            return Err(expected);
         }
         let mut k = 0;
         for (_, dst, len) in runs {
             self.data_mut()[dst..dst + len].copy_from_slice(&values[k..k + len]);
             k += len;
         }
-        Some(())
+        Ok(())
     }
 
     /// The values in the plain layout (f*_i of x in slot i of x), whatever the current one:
@@ -473,8 +474,8 @@ mod tests {
                     let mut face = Vec::new();
                     packed.pack_face(axis, sign, &mut face);
                     assert!(!face.is_empty());
-                    assert_eq!(packed.unpack_face(axis, sign, &face), Some(()));
-                    assert_eq!(packed.unpack_face(axis, sign, &face[1..]), None);
+                    assert_eq!(packed.unpack_face(axis, sign, &face), Ok(()));
+                    assert_eq!(packed.unpack_face(axis, sign, &face[1..]), Err(face.len()));
                 }
                 assert_eq!(packed.data(), wrapped.data(), "{layout:?}, axis {axis}");
             }

@@ -357,8 +357,6 @@ pub(crate) fn series_bound<V: Lane>(b: V, moments: &[V; SERIES_TERMS], alpha: V,
     y.lt_select(half, bound, V::splat(token, V::Scalar::c(f64::INFINITY)))
 }
 
-/// A root of g within tolerance: converged, unless at or below 1, which means H(f^eq) >= H(f)
-/// (no descent) and gives `bgk`.
 /// Largest max_i |f^eq_i - f_i| / f_i at which a node counts as at equilibrium: f^eq's round-off.
 /// There delta is round-off, mostly of one sign (a mass defect), and H along the line has no
 /// second crossing to find (the solve would run to its ceiling and scale the round-off by it).
@@ -373,6 +371,8 @@ pub(crate) fn at_equilibrium(limit: f64) -> AlphaOutcome {
     }
 }
 
+/// A root of g within tolerance: converged, unless at or below 1, which means H(f^eq) >= H(f)
+/// (no descent) and gives `bgk`.
 pub(crate) fn root_found(root: f64, iterations: u32, bgk: f64) -> AlphaOutcome {
     if root <= 1.0 {
         AlphaOutcome {

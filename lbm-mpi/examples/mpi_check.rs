@@ -1,18 +1,15 @@
-//! Under `mpirun -n K`: checks that K MPI ranks step bit for bit as one whole domain, or
-//! measures the speed of a decomposed BGK run.
+//! Under `mpirun -n K`: checks that K MPI ranks step bit for bit as one whole domain.
 //!
 //! `mpirun -n 2 target/release/examples/mpi_check` runs the checks (2D periodic, a cavity, the
-//! conduit's channel cut across x, 3D periodic; both streaming schemes) and exits with status 1 on any difference;
-//! `mpirun -n 2 target/release/examples/mpi_check bench N STEPS` times STEPS steps of a D2Q9
-//! BGK f64 N x N periodic domain and prints MLUPS and the halo-exchange share of the time.
-
-use std::time::Instant;
+//! conduit's channel cut across x, 3D periodic; both streaming schemes) and exits with status 1
+//! on any difference. The speed of a decomposed run is `mpirun -n K conduit bench`
+//! (docs/scaling.md).
 
 use lbm_boundaries::{DomainSides, Face, Profile, Shape, Side};
-use lbm_core::{Bgk, D2Q9, D3Q19, Grid, Lattice, Simulation, Streaming};
+use lbm_core::{D2Q9, D3Q19, Grid, Lattice, Streaming};
 use lbm_mpi::check::{differing, slab, structured_state, whole_domain};
 use lbm_mpi::mpi::World;
-use lbm_mpi::{Slabs, SubdomainSides, Transport};
+use lbm_mpi::{Slabs, Transport};
 
 /// Runs `steps` on this rank's slab and, on rank 0, the whole domain; false where any value
 /// differs (on rank 0; the other ranks return true).
@@ -41,48 +38,8 @@ fn agrees<L: Lattice>(
     differ == 0
 }
 
-fn bench(n: usize, steps: u64) {
-    let transport = World::new().expect("MPI is initialised");
-    let (rank, size) = (transport.rank(), transport.size());
-    let grid = Grid::new_2d(n, n).expect("a grid");
-    let slabs = Slabs::new(grid, size).expect("a slab per rank");
-    let halo = SubdomainSides::new(&DomainSides::periodic(), &slabs, transport).expect("sides");
-    let mut sim =
-        Simulation::<D2Q9, f64, _>::new(slabs.local_grid(rank), Bgk::new(0.5555).unwrap())
-            .with_halo(halo);
-    sim.run(2);
-    let mut transport = World::new().expect("MPI is initialised");
-    transport.gather(Vec::new());
-    let start = Instant::now();
-    sim.run(steps);
-    let seconds = start.elapsed().as_secs_f64();
-    if let Some(times) = transport.gather(vec![seconds]) {
-        let slowest = times.iter().map(|t| t[0]).fold(0.0, f64::max);
-        let mlups = (n * n) as f64 * steps as f64 / slowest / 1e6;
-        println!(
-            "{size} ranks x {} threads, D2Q9 BGK f64 {n}^2, {steps} steps: {slowest:.3} s, {mlups:.1} MLUPS",
-            rayon_threads()
-        );
-    }
-}
-
-fn rayon_threads() -> usize {
-    std::env::var("RAYON_NUM_THREADS")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
-}
-
 fn main() {
     let universe = mpi::initialize().expect("MPI initialises once");
-    let args: Vec<String> = std::env::args().collect();
-    if args.get(1).map(String::as_str) == Some("bench") {
-        let n = args.get(2).and_then(|v| v.parse().ok()).unwrap_or(1024);
-        let steps = args.get(3).and_then(|v| v.parse().ok()).unwrap_or(50);
-        bench(n, steps);
-        drop(universe);
-        return;
-    }
     let cavity = DomainSides::closed_box().with_wall(Face::YMax, [0.05, 0.0, 0.0]);
     // The conduit's channel: a parabolic inflow on the first rank, an outlet on the last.
     let channel = DomainSides::closed_box()

@@ -126,19 +126,10 @@ impl<T: Real, X: Transport> SubdomainSides<T, X> {
         for (values, sign) in [(from_low, 1), (from_high, -1)] {
             if let Some(values) = values {
                 let values: Vec<T> = values.into_iter().map(T::c).collect();
-                f.unpack_face(axis, sign, &values).unwrap_or_else(|| {
-                    panic!(
-                        "{}",
-                        DecompositionError::Face {
-                            got: values.len(),
-                            expected: {
-                                let mut own = Vec::new();
-                                f.pack_face(axis, sign, &mut own);
-                                own.len()
-                            },
-                        }
-                    )
-                });
+                if let Err(expected) = f.unpack_face(axis, sign, &values) {
+                    let got = values.len();
+                    panic!("{}", DecompositionError::Face { got, expected });
+                }
             }
         }
         self.exchange_time += start.elapsed();
