@@ -8,20 +8,22 @@
 use crate::lattice::Lattice;
 use crate::populations::Populations;
 use crate::real::Real;
+use crate::storage::Stored;
 
-/// Fills the halo of the post-collision populations before streaming.
-pub trait HaloRule<L: Lattice, T: Real>: Send + Sync {
+/// Fills the halo of the post-collision populations (computed in `T`, stored as `S`) before
+/// streaming.
+pub trait HaloRule<L: Lattice, T: Real, S: Stored<T> = T>: Send + Sync {
     /// Fills `f`'s halo; `time` is the number of steps done so far. A rule may record what it
     /// measures on the way (e.g. the momentum exchanged with an obstacle).
-    fn fill(&mut self, f: &mut Populations<L, T>, time: u64);
+    fn fill(&mut self, f: &mut Populations<L, T, S>, time: u64);
 }
 
 /// Periodic in every direction: the default.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Periodic;
 
-impl<L: Lattice, T: Real> HaloRule<L, T> for Periodic {
-    fn fill(&mut self, f: &mut Populations<L, T>, _time: u64) {
+impl<L: Lattice, T: Real, S: Stored<T>> HaloRule<L, T, S> for Periodic {
+    fn fill(&mut self, f: &mut Populations<L, T, S>, _time: u64) {
         f.wrap_x();
         f.wrap_y();
         f.wrap_z();

@@ -6,6 +6,7 @@ use crate::lane::Lane;
 use crate::lattice::Lattice;
 use crate::moments::density_momentum;
 use crate::populations::Populations;
+use crate::storage::Stored;
 use crate::real::Real;
 
 /// What went wrong in a cell.
@@ -79,8 +80,8 @@ pub struct HealthReport {
 pub const DEFAULT_MACH_LIMIT: f64 = 0.5;
 
 /// Scans every interior cell; returns the first unhealthy cell in storage order, or the extremes.
-pub fn check<L: Lattice, T: Real>(
-    f: &Populations<L, T>,
+pub fn check<L: Lattice, T: Real, S: Stored<T>>(
+    f: &Populations<L, T, S>,
     step: u64,
     mach_limit: f64,
 ) -> Result<HealthReport, HealthError> {
@@ -88,8 +89,8 @@ pub fn check<L: Lattice, T: Real>(
 }
 
 /// Like [`check`], over the cells where `include(x, y, z)` holds.
-pub fn check_where<L: Lattice, T: Real>(
-    f: &Populations<L, T>,
+pub fn check_where<L: Lattice, T: Real, S: Stored<T>>(
+    f: &Populations<L, T, S>,
     step: u64,
     mach_limit: f64,
     include: impl Fn(usize, usize, usize) -> bool + Sync,
@@ -211,9 +212,9 @@ fn scan_cell<L: Lattice, T: Real>(rows: &L::Pops<&[T]>, x: usize) -> Partial {
 
 /// The health of line `r` from its rows of populations (SIMD over cells), or `None` if some
 /// included cell may fail: that line is then decided cell by cell.
-fn scan_line_rows<L: Lattice, T: Real>(
+fn scan_line_rows<L: Lattice, T: Real, S: Stored<T>>(
     level: fearless_simd::Level,
-    f: &Populations<L, T>,
+    f: &Populations<L, T, S>,
     r: usize,
     mach_limit: f64,
     include: &(impl Fn(usize, usize, usize) -> bool + Sync),
@@ -222,9 +223,21 @@ fn scan_line_rows<L: Lattice, T: Real>(
     let (y, z) = g.line_coords(r);
     let nx = g.nx();
     let data = f.data();
-    let rows: L::Pops<&[T]> = L::pops_from_fn(|i| {
+    let stored = |i: usize| {
         let start = f.index(i, 1, r);
         &data[start..start + nx]
+    };
+    // Populations stored in less precision are decoded (a check is rare next to a step).
+    let mut decoded = Vec::new();
+    if !S::EXACT {
+        decoded.resize(L::Q * nx, T::zero());
+        for (i, chunk) in decoded.chunks_exact_mut(nx).enumerate() {
+            S::decode_run(stored(i), T::c(L::W[i]), chunk);
+        }
+    }
+    let rows: L::Pops<&[T]> = L::pops_from_fn(|i| match S::as_compute(stored(i)) {
+        Some(values) => values,
+        None => &decoded[i * nx..(i + 1) * nx],
     });
     let keep = |x: usize| include(x, y, z);
     let (blocks, next) = crate::dispatch::simd_or_scalar!(
@@ -252,8 +265,8 @@ fn scan_line_rows<L: Lattice, T: Real>(
 }
 
 /// The health of line `r` cell by cell, with the first failing cell and what failed.
-fn scan_line_cells<L: Lattice, T: Real>(
-    f: &Populations<L, T>,
+fn scan_line_cells<L: Lattice, T: Real, S: Stored<T>>(
+    f: &Populations<L, T, S>,
     r: usize,
     step: u64,
     mach_limit: f64,

@@ -11,19 +11,22 @@ use crate::grid::Grid;
 use crate::lattice::Lattice;
 use crate::moments;
 use crate::real::Real;
+use crate::storage::Stored;
 
-/// The populations f_i of every cell of a grid, halo included, in line layout (see [`crate::grid`]).
+/// The populations f_i of every cell of a grid, halo included, in line layout (see
+/// [`crate::grid`]), computed in `T` and stored as `S` ([`Stored`]: as they are by default, or
+/// in less precision, shifted by their weights).
 #[derive(Debug)]
-pub struct Populations<L: Lattice, T: Real> {
+pub struct Populations<L: Lattice, T: Real, S: Stored<T> = T> {
     grid: Grid,
     /// Backing store; the lattice starts at `offset`, which is 64-byte aligned.
-    buffer: Vec<T>,
+    buffer: Vec<S>,
     offset: usize,
     len: usize,
     /// Distance between consecutive population rows (a multiple of the 64-byte block).
     row_stride: usize,
     layout: Layout,
-    _lattice: PhantomData<L>,
+    _lattice: PhantomData<(L, T)>,
 }
 
 /// Where the post-collision value f*_i of cell x is stored.
@@ -53,7 +56,7 @@ const HUGE_PAGE_BYTES: usize = 2 << 20;
 /// Lattices from this size on are aligned to, and backed by, huge pages.
 const HUGE_MIN_BYTES: usize = 1 << 20;
 
-impl<L: Lattice, T: Real> Clone for Populations<L, T> {
+impl<L: Lattice, T: Real, S: Stored<T>> Clone for Populations<L, T, S> {
     fn clone(&self) -> Self {
         let mut copy = Self::new(self.grid);
         copy.data_mut().copy_from_slice(self.data());
@@ -62,8 +65,9 @@ impl<L: Lattice, T: Real> Clone for Populations<L, T> {
     }
 }
 
-impl<L: Lattice, T: Real> Populations<L, T> {
-    /// Zero populations on `grid`.
+impl<L: Lattice, T: Real, S: Stored<T>> Populations<L, T, S> {
+    /// Populations on `grid` whose stored values are all zero (f_i = 0 stored as it is,
+    /// f_i = w_i where stored shifted by the weights).
     pub fn new(grid: Grid) -> Self {
         assert_eq!(
             grid.dim(),
@@ -76,21 +80,21 @@ impl<L: Lattice, T: Real> Populations<L, T> {
         // first interior cell on a 64-byte boundary so full SIMD blocks load and store aligned.
         // At least one cell of padding after the right halo: the pushed layout keeps a halo
         // value one cell beyond it (read and written by the periodic wraps, never used).
-        let block = (ALIGN_BYTES / core::mem::size_of::<T>()).max(2);
+        let block = (ALIGN_BYTES / core::mem::size_of::<S>()).max(2);
         let row_stride = (block + grid.nx() + 2).next_multiple_of(block);
         let len = grid.lines() * L::Q * row_stride;
         // A lattice of a megabyte or more starts on a huge-page boundary and asks for huge pages:
         // with 4 KiB pages the physical pages, and so the L2 sets the rows fall in, change from
         // one allocation to the next, and with them the kernel's speed.
-        let huge = len * core::mem::size_of::<T>() >= HUGE_MIN_BYTES;
+        let huge = len * core::mem::size_of::<S>() >= HUGE_MIN_BYTES;
         let align = if huge {
-            HUGE_PAGE_BYTES / core::mem::size_of::<T>()
+            HUGE_PAGE_BYTES / core::mem::size_of::<S>()
         } else {
             block
         };
         let backed = len.next_multiple_of(align);
-        let buffer = vec![T::zero(); backed + align];
-        let misalignment = (buffer.as_ptr() as usize / core::mem::size_of::<T>()) % align;
+        let buffer = vec![S::default(); backed + align];
+        let misalignment = (buffer.as_ptr() as usize / core::mem::size_of::<S>()) % align;
         let offset = (align - misalignment) % align;
         if huge {
             advise_huge_pages(&buffer[offset..offset + backed]);
@@ -120,7 +124,7 @@ impl<L: Lattice, T: Real> Populations<L, T> {
     /// Index in a row of the halo coordinate `xt = 0` (the left halo cell).
     #[inline]
     fn row_start(&self) -> usize {
-        (ALIGN_BYTES / core::mem::size_of::<T>()).max(2) - 1
+        (ALIGN_BYTES / core::mem::size_of::<S>()).max(2) - 1
     }
 
     /// Distance between consecutive population rows.
@@ -187,27 +191,62 @@ impl<L: Lattice, T: Real> Populations<L, T> {
         }
     }
 
-    /// All values, in line layout (padding included).
-    pub fn data(&self) -> &[T] {
+    /// All stored values, in line layout (padding included).
+    pub fn data(&self) -> &[S] {
         &self.buffer[self.offset..self.offset + self.len]
     }
 
-    /// All values, mutable, in line layout (padding included).
-    pub fn data_mut(&mut self) -> &mut [T] {
+    /// All stored values, mutable, in line layout (padding included).
+    pub fn data_mut(&mut self) -> &mut [S] {
         &mut self.buffer[self.offset..self.offset + self.len]
     }
 
     /// Population `i` of interior cell `(x, y, z)`.
     #[inline]
     pub fn get(&self, i: usize, x: usize, y: usize, z: usize) -> T {
-        self.data()[self.index(i, x + 1, self.grid.line(y, z))]
+        self.data()[self.index(i, x + 1, self.grid.line(y, z))].decode(T::c(L::W[i]))
     }
 
     /// Sets population `i` of interior cell `(x, y, z)`.
     #[inline]
     pub fn set(&mut self, i: usize, x: usize, y: usize, z: usize, value: T) {
         let k = self.index(i, x + 1, self.grid.line(y, z));
-        self.data_mut()[k] = value;
+        self.data_mut()[k] = S::encode(value, T::c(L::W[i]));
+    }
+
+    /// Population `i` stored at index `k` of [`Self::data`] (an index for population `i`, as
+    /// [`Self::index`] gives it).
+    #[inline]
+    pub fn value_at(&self, i: usize, k: usize) -> T {
+        self.data()[k].decode(T::c(L::W[i]))
+    }
+
+    /// Stores population `i` at index `k` of [`Self::data`] (an index for population `i`).
+    #[inline]
+    pub fn set_value_at(&mut self, i: usize, k: usize, value: T) {
+        self.data_mut()[k] = S::encode(value, T::c(L::W[i]));
+    }
+
+    /// The same populations stored as `S2` (every value, halo and layout included, decoded and
+    /// encoded again: exact where `S2` holds them, rounded to nearest where it has fewer digits).
+    pub fn to_storage<S2: Stored<T>>(&self) -> Populations<L, T, S2> {
+        let mut out = Populations::<L, T, S2>::new(self.grid);
+        out.layout = self.layout;
+        // A row's values run from one cell before the left halo (where the pushed layout keeps
+        // a left-halo value with c_x = -1) to one cell past the right halo.
+        let cells = self.grid.nx_total() + 2;
+        let (from_start, to_start) = (self.row_start() - 1, out.row_start() - 1);
+        let mut decoded = vec![T::zero(); cells];
+        for row in 0..self.grid.lines() * L::Q {
+            // Opposite directions share a weight, so the slot's own weight is right in every
+            // layout.
+            let w = T::c(L::W[row % L::Q]);
+            let from = row * self.row_stride + from_start;
+            S::decode_run(&self.data()[from..from + cells], w, &mut decoded);
+            let to = row * out.row_stride + to_start;
+            S2::encode_run(&mut decoded, w, &mut out.data_mut()[to..to + cells]);
+        }
+        out
     }
 
     /// All populations of interior cell `(x, y, z)`.
@@ -330,7 +369,7 @@ impl<L: Lattice, T: Real> Populations<L, T> {
     /// neighbouring subdomain of the same cross-section, in the same layout, puts them into its
     /// halo with [`Self::unpack_face`]; packing and unpacking into the same domain is the
     /// periodic wrap.
-    pub fn pack_face(&self, axis: usize, sign: i32, out: &mut Vec<T>) {
+    pub fn pack_face(&self, axis: usize, sign: i32, out: &mut Vec<S>) {
         for (src, _, len) in self.face_runs(axis, sign) {
             out.extend_from_slice(&self.data()[src..src + len]);
         }
@@ -339,7 +378,7 @@ impl<L: Lattice, T: Real> Populations<L, T> {
     /// Writes `values`, packed by a neighbour's [`Self::pack_face`] with the same `axis` and
     /// `sign`, into the halo layer they enter (0 for `sign` +1, n + 1 for -1); `Err(n)`, writing
     /// nothing, if `values` does not hold exactly one face of `n` values.
-    pub fn unpack_face(&mut self, axis: usize, sign: i32, values: &[T]) -> Result<(), usize> {
+    pub fn unpack_face(&mut self, axis: usize, sign: i32, values: &[S]) -> Result<(), usize> {
         let runs = self.face_runs(axis, sign);
         let expected = runs.iter().map(|r| r.2).sum::<usize>();
         if values.len() != expected {
@@ -355,11 +394,11 @@ impl<L: Lattice, T: Real> Populations<L, T> {
 
     /// The values in the plain layout (f*_i of x in slot i of x), whatever the current one:
     /// what a checkpoint stores, so that it restores into either streaming.
-    pub fn plain_data(&self) -> std::borrow::Cow<'_, [T]> {
+    pub fn plain_data(&self) -> std::borrow::Cow<'_, [S]> {
         match self.layout {
             Layout::Plain => std::borrow::Cow::Borrowed(self.data()),
             _ => {
-                let mut plain = vec![T::zero(); self.len];
+                let mut plain = vec![S::default(); self.len];
                 let cells = self.grid.nx_total();
                 for r in 0..self.grid.lines() {
                     for i in 0..L::Q {
@@ -377,7 +416,7 @@ impl<L: Lattice, T: Real> Populations<L, T> {
 
     /// Replaces every value with `plain` (in the plain layout, as [`Self::plain_data`] gives
     /// it); `None` if its length does not match this grid.
-    pub fn load_plain_data(&mut self, plain: &[T]) -> Option<()> {
+    pub fn load_plain_data(&mut self, plain: &[S]) -> Option<()> {
         if plain.len() != self.len {
             return None;
         }

@@ -3,14 +3,16 @@
 use core::fmt::{Debug, Display};
 
 use crate::lane::{Lane, SimdF32, SimdF64};
+use crate::storage::Stored;
 
-/// A floating-point type a lattice can be stored in (`f32` or `f64`).
+/// A floating-point type a lattice computes in (`f32` or `f64`), and can be stored in as it is.
 ///
 /// Besides [`num_traits::Float`] it names its native-width SIMD lane type for every
 /// instruction set `S`, so a kernel written over [`Lane`] runs scalar or vectorised.
 pub trait Real:
     num_traits::Float
     + Lane<Scalar = Self, Token = ()>
+    + Stored<Self>
     + Debug
     + Display
     + Default

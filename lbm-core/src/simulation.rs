@@ -10,17 +10,20 @@ use crate::lattice::Lattice;
 use crate::moments::density_momentum;
 use crate::populations::{Layout, Populations};
 use crate::real::Real;
+use crate::storage::Stored;
 use crate::stream::{Kernel, Streaming, stream_collide, stream_collide_in_place};
 
 /// Owns the population buffers (two, or one when streaming in place) and the (monomorphised)
 /// pieces of a time step.
 ///
-/// Absent pieces are zero-sized: [`NoForce`] and [`Periodic`] by default.
+/// Absent pieces are zero-sized: [`NoForce`] and [`Periodic`] by default. The populations are
+/// computed in `T` and stored as `S`: as they are by default, or in less precision
+/// ([`Simulation::with_storage`]).
 #[derive(Clone, Debug)]
-pub struct Simulation<L: Lattice, T: Real, C, F = NoForce, H = Periodic> {
-    f: Populations<L, T>,
+pub struct Simulation<L: Lattice, T: Real, C, F = NoForce, H = Periodic, S: Stored<T> = T> {
+    f: Populations<L, T, S>,
     /// The second buffer of two-lattice streaming, allocated at its first step.
-    scratch: Option<Populations<L, T>>,
+    scratch: Option<Populations<L, T, S>>,
     collision: C,
     force: F,
     halo: H,
@@ -48,16 +51,17 @@ impl<L: Lattice, T: Real, C: Collision<L, T>> Simulation<L, T, C> {
     }
 }
 
-impl<L, T, C, F, H> Simulation<L, T, C, F, H>
+impl<L, T, C, F, H, S> Simulation<L, T, C, F, H, S>
 where
     L: Lattice,
     T: Real,
     C: Collision<L, T>,
     F: BodyForce<T>,
-    H: HaloRule<L, T>,
+    H: HaloRule<L, T, S>,
+    S: Stored<T>,
 {
     /// The same simulation driven by body force `force`.
-    pub fn with_force<F2: BodyForce<T>>(self, force: F2) -> Simulation<L, T, C, F2, H> {
+    pub fn with_force<F2: BodyForce<T>>(self, force: F2) -> Simulation<L, T, C, F2, H, S> {
         Simulation {
             f: self.f,
             scratch: self.scratch,
@@ -71,7 +75,7 @@ where
     }
 
     /// The same simulation with halo rule `halo` (walls on the domain sides, ...).
-    pub fn with_halo<H2: HaloRule<L, T>>(self, halo: H2) -> Simulation<L, T, C, F, H2> {
+    pub fn with_halo<H2: HaloRule<L, T, S>>(self, halo: H2) -> Simulation<L, T, C, F, H2, S> {
         Simulation {
             f: self.f,
             scratch: self.scratch,
@@ -82,6 +86,30 @@ where
             streaming: self.streaming,
             time: self.time,
         }
+    }
+
+    /// The same simulation with its populations stored as `S2`: in less precision than `T`,
+    /// shifted by their weights ([`crate::storage`]), or as they are. The state is rounded to
+    /// `S2` once here; every step computes in `T` and rounds what it stores.
+    pub fn with_storage<S2: Stored<T>>(self) -> Simulation<L, T, C, F, H, S2>
+    where
+        H: HaloRule<L, T, S2>,
+    {
+        Simulation {
+            f: self.f.to_storage::<S2>(),
+            scratch: None,
+            collision: self.collision,
+            force: self.force,
+            halo: self.halo,
+            kernel: self.kernel,
+            streaming: self.streaming,
+            time: self.time,
+        }
+    }
+
+    /// Name of the storage precision, `"f64"`, `"f32"` or `"f16"`.
+    pub fn storage_name(&self) -> &'static str {
+        S::STORAGE_NAME
     }
 
     /// Selects the scalar or SIMD code path.
@@ -119,12 +147,12 @@ where
     }
 
     /// Post-collision populations after the last step.
-    pub fn populations(&self) -> &Populations<L, T> {
+    pub fn populations(&self) -> &Populations<L, T, S> {
         &self.f
     }
 
     /// Mutable populations, e.g. to set an initial state.
-    pub fn populations_mut(&mut self) -> &mut Populations<L, T> {
+    pub fn populations_mut(&mut self) -> &mut Populations<L, T, S> {
         &mut self.f
     }
 

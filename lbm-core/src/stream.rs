@@ -26,6 +26,7 @@ use crate::lane::Lane;
 use crate::lattice::Lattice;
 use crate::populations::{Layout, Populations};
 use crate::real::Real;
+use crate::storage::Stored;
 
 /// Largest number of directions the kernel supports (D3Q27).
 pub const MAX_Q: usize = 27;
@@ -121,14 +122,18 @@ fn min_lines(grid: &Grid) -> usize {
 /// One in-place stream + collide of `f` (halo filled for its layout): a pushing step from the
 /// swapped layout, a local step from the pushed one. The plain layout must first become the
 /// swapped one (the simulation does it).
-pub fn stream_collide_in_place<L, T, C, F>(
-    f: &mut Populations<L, T>,
+///
+/// Populations stored in less precision than `T` ([`Stored`]) are decoded line by line into a
+/// scratch of compute precision, relaxed by the same kernel, and encoded back.
+pub fn stream_collide_in_place<L, T, S, C, F>(
+    f: &mut Populations<L, T, S>,
     collision: &C,
     force: &F,
     kernel: Kernel,
 ) where
     L: Lattice,
     T: Real,
+    S: Stored<T>,
     C: Collision<L, T>,
     F: BodyForce<T>,
 {
@@ -141,7 +146,7 @@ pub fn stream_collide_in_place<L, T, C, F>(
     // Both steps read population i from slot i and write f*_i to slot opp(i) of `rows`; the
     // pushing step lays its rows out so that this holds and shifts the read back by c_i and the
     // write forward by c_i (`shift` 1, the local step 0). One kernel serves both steps.
-    let run = |r: usize, rows: &mut [&mut [T]; MAX_Q], shift: usize| {
+    let relax = |r: usize, rows: &mut [&mut [T]; MAX_Q], shift: usize| {
         let line = InPlaceLine {
             grid: &grid,
             r,
@@ -161,6 +166,17 @@ pub fn stream_collide_in_place<L, T, C, F>(
             ),
         }
     };
+    // Slot j is read and written at the same cells: f_j from x - shift c_j, and f*_opp(j)
+    // (which moves along -c_j) to x + shift c_opp(j), the same offset.
+    let run = |r: usize, rows: &mut [&mut [S]; MAX_Q], shift: usize, scratch: &mut Vec<T>| {
+        let span = |j: usize| {
+            let start = (first as isize - (shift as isize) * L::C[j][0] as isize) as usize;
+            start..start + grid.nx()
+        };
+        in_compute_precision::<L, T, S>(rows, stride, span, scratch, |rows| {
+            relax(r, rows, shift)
+        });
+    };
     match layout {
         Layout::Pushed => {
             // Local: a line's own rows, population i read from row i, f*_i written to row opp(i).
@@ -168,15 +184,15 @@ pub fn stream_collide_in_place<L, T, C, F>(
                 .par_chunks_mut(L::Q * stride)
                 .with_min_len(min_lines)
                 .enumerate()
-                .for_each(|(r, line)| {
+                .for_each_init(Vec::new, |scratch, (r, line)| {
                     if !grid.is_interior_line(r) {
                         return;
                     }
-                    let mut rows: [&mut [T]; MAX_Q] = Default::default();
+                    let mut rows: [&mut [S]; MAX_Q] = Default::default();
                     for (slot, row) in rows.iter_mut().zip(line.chunks_exact_mut(stride)) {
                         *slot = row;
                     }
-                    run(r, &mut rows, 0);
+                    run(r, &mut rows, 0, scratch);
                 });
             f.set_layout(Layout::Swapped);
         }
@@ -184,12 +200,12 @@ pub fn stream_collide_in_place<L, T, C, F>(
             // Pushing: line r owns row j of line r + c_j for every j; it reads f_i from the row it
             // owns for opp(i) (that of line r - c_i) and writes f*_i to the row it owns for i.
             // That row for j sits in slot opp(j), so that f_i is read from slot i.
-            let mut all: Vec<Option<&mut [T]>> =
+            let mut all: Vec<Option<&mut [S]>> =
                 f.data_mut().chunks_exact_mut(stride).map(Some).collect();
-            let owned: Vec<(usize, [&mut [T]; MAX_Q])> = (0..grid.lines())
+            let owned: Vec<(usize, [&mut [S]; MAX_Q])> = (0..grid.lines())
                 .filter(|&r| grid.is_interior_line(r))
                 .map(|r| {
-                    let mut rows: [&mut [T]; MAX_Q] = Default::default();
+                    let mut rows: [&mut [S]; MAX_Q] = Default::default();
                     for j in 0..L::Q {
                         let line = (r as isize + grid.line_shift(L::C[j])) as usize;
                         rows[L::OPPOSITE[j]] = all[line * L::Q + j]
@@ -202,23 +218,72 @@ pub fn stream_collide_in_place<L, T, C, F>(
             owned
                 .into_par_iter()
                 .with_min_len(min_lines)
-                .for_each(|(r, mut rows)| run(r, &mut rows, 1));
+                .for_each_init(Vec::new, |scratch, (r, mut rows)| {
+                    run(r, &mut rows, 1, scratch)
+                });
             f.set_layout(Layout::Pushed);
         }
         Layout::Plain => panic!("the in-place step starts from the swapped layout"),
     }
 }
 
+/// Runs `body` on `rows` (each `len` long) as values of compute precision: the rows themselves
+/// where they are stored as they are, else a `scratch` holding slot j's `span(j)` decoded,
+/// which is encoded back into the same span afterwards (the values `body` may read and write).
+/// The rows are spent either way.
+#[inline(always)]
+fn in_compute_precision<L, T, S>(
+    rows: &mut [&mut [S]; MAX_Q],
+    len: usize,
+    span: impl Fn(usize) -> core::ops::Range<usize>,
+    scratch: &mut Vec<T>,
+    body: impl FnOnce(&mut [&mut [T]; MAX_Q]),
+) where
+    L: Lattice,
+    T: Real,
+    S: Stored<T>,
+{
+    let mut values: [&mut [T]; MAX_Q] = Default::default();
+    if S::EXACT {
+        for (v, row) in values.iter_mut().zip(rows.iter_mut()).take(L::Q) {
+            *v = S::as_compute_mut(core::mem::take(row))
+                .expect("storage in compute precision holds the values themselves");
+        }
+        body(&mut values);
+        return;
+    }
+    scratch.resize(L::Q * len, T::zero());
+    for (j, (v, chunk)) in values
+        .iter_mut()
+        .zip(scratch.chunks_exact_mut(len))
+        .enumerate()
+        .take(L::Q)
+    {
+        let span = span(j);
+        S::decode_run(&rows[j][span.clone()], T::c(L::W[j]), &mut chunk[span]);
+        *v = chunk;
+    }
+    body(&mut values);
+    for j in 0..L::Q {
+        let span = span(j);
+        S::encode_run(&mut values[j][span.clone()], T::c(L::W[j]), &mut rows[j][span]);
+    }
+}
+
 /// One fused pull stream + collide from `src` (halo filled) into `dst`.
-pub fn stream_collide<L, T, C, F>(
-    src: &Populations<L, T>,
-    dst: &mut Populations<L, T>,
+///
+/// Populations stored in less precision than `T` are decoded line by line into a scratch of
+/// compute precision, relaxed by the same kernel, and encoded back.
+pub fn stream_collide<L, T, S, C, F>(
+    src: &Populations<L, T, S>,
+    dst: &mut Populations<L, T, S>,
     collision: &C,
     force: &F,
     kernel: Kernel,
 ) where
     L: Lattice,
     T: Real,
+    S: Stored<T>,
     C: Collision<L, T>,
     F: BodyForce<T>,
 {
@@ -226,101 +291,135 @@ pub fn stream_collide<L, T, C, F>(
     assert_eq!(grid, *dst.grid(), "source and destination grids differ");
     assert_supported::<L>();
     let len = src.line_len();
-    let (row_stride, interior_start) = (src.row_stride(), src.interior_start());
+    let (stride, first) = (src.row_stride(), src.interior_start());
     let src = src.data();
     let level = fearless_simd::Level::new();
     let min_lines = min_lines(&grid);
+    let nx = grid.nx();
     dst.data_mut()
         .par_chunks_mut(len)
         .with_min_len(min_lines)
         .enumerate()
-        .for_each(|(r, out)| {
+        .for_each_init(Vec::new, |scratch: &mut Vec<T>, (r, out)| {
             if !grid.is_interior_line(r) {
                 return;
             }
-            let line = Line {
-                grid: &grid,
-                src,
-                r,
-                row_stride,
-                interior_start,
+            let line = PullLine { grid: &grid, r };
+            // Population i of the line's cells, pulled from x - c_i: a run of `src`.
+            let source = |i: usize| {
+                let c = L::C[i];
+                let rs = (r as isize - grid.line_shift(c)) as usize;
+                let start = (((rs * L::Q + i) * stride + first) as isize - c[0] as isize) as usize;
+                &src[start..start + nx]
             };
-            match kernel {
+            // Destination rows cut to the interior, so that the block bounds in the kernel are
+            // provably in range. (Fixed arrays rather than Vecs: no allocation per line.)
+            let mut rows: [&mut [S]; MAX_Q] = Default::default();
+            for (slot, row) in rows.iter_mut().zip(out.chunks_exact_mut(stride)) {
+                *slot = &mut row[first..first + nx];
+            }
+            let relax = |sources: &[&[T]; MAX_Q], rows: &mut [&mut [T]; MAX_Q]| match kernel {
                 Kernel::Scalar => {
-                    line.run::<L, T, C, F>((), out, 0, collision, force);
+                    line.run::<L, T, T, C, F>((), sources, rows, 0, collision, force);
                 }
                 Kernel::Simd => simd_or_scalar!(
                     level,
-                    simd => line.run_simd::<_, L, C, F>(simd, out, collision, force),
+                    simd => line.run_simd::<_, L, T, C, F>(simd, sources, rows, collision, force),
                     {
-                        line.run::<L, T, C, F>((), out, 0, collision, force);
+                        line.run::<L, T, T, C, F>((), sources, rows, 0, collision, force);
                     }
                 ),
+            };
+            let mut sources: [&[T]; MAX_Q] = [&[]; MAX_Q];
+            if S::EXACT {
+                for (i, s) in sources.iter_mut().enumerate().take(L::Q) {
+                    *s = S::as_compute(source(i))
+                        .expect("storage in compute precision holds the values themselves");
+                }
+                in_compute_precision::<L, T, S>(&mut rows, nx, |_| 0..nx, scratch, |rows| {
+                    relax(&sources, rows)
+                });
+                return;
+            }
+            // Decoded sources first, then the destination's scratch.
+            scratch.resize(2 * L::Q * nx, T::zero());
+            let (pulled, relaxed) = scratch.split_at_mut(L::Q * nx);
+            for (i, (s, chunk)) in sources
+                .iter_mut()
+                .zip(pulled.chunks_exact_mut(nx))
+                .enumerate()
+                .take(L::Q)
+            {
+                S::decode_run(source(i), T::c(L::W[i]), chunk);
+                *s = chunk;
+            }
+            let mut values: [&mut [T]; MAX_Q] = Default::default();
+            for (v, chunk) in values.iter_mut().zip(relaxed.chunks_exact_mut(nx)) {
+                *v = chunk;
+            }
+            relax(&sources, &mut values);
+            for (i, (v, row)) in values.iter_mut().zip(rows.iter_mut()).enumerate().take(L::Q) {
+                S::encode_run(v, T::c(L::W[i]), row);
             }
         });
 }
 
-/// One line of the pull: the source buffer and where the line sits.
-struct Line<'a, T> {
+/// One line of the pull: where it sits (its sources and destinations are passed in).
+struct PullLine<'a> {
     grid: &'a Grid,
-    src: &'a [T],
     r: usize,
-    row_stride: usize,
-    interior_start: usize,
 }
 
-impl<T: Real> Line<'_, T> {
+impl PullLine<'_> {
     #[inline(always)]
-    fn run_simd<S, L, C, F>(&self, simd: S, out: &mut [T], collision: &C, force: &F)
-    where
+    fn run_simd<S, L, T, C, F>(
+        &self,
+        simd: S,
+        sources: &[&[T]; MAX_Q],
+        rows: &mut [&mut [T]; MAX_Q],
+        collision: &C,
+        force: &F,
+    ) where
         S: fearless_simd::Simd,
+        T: Real,
         L: Lattice,
         C: Collision<L, T>,
         F: BodyForce<T>,
     {
-        let next = self.run::<L, T::Simd<S>, C, F>(simd, out, 0, collision, force);
-        self.run::<L, T, C, F>((), out, next, collision, force);
+        let next = self.run::<L, T, T::Simd<S>, C, F>(simd, sources, rows, 0, collision, force);
+        self.run::<L, T, T, C, F>((), sources, rows, next, collision, force);
     }
 
-    /// Updates cells `k0..` of the line in blocks of `V::LANES`; returns the first cell not done.
+    /// Updates cells `k0..` of the line in blocks of `V::LANES`, population i pulled from
+    /// `sources[i]` and written to `rows[i]` (each the line's `nx` cells); returns the first
+    /// cell not done.
     #[inline(always)]
-    fn run<L, V, C, F>(
+    fn run<L, T, V, C, F>(
         &self,
         token: V::Token,
-        out: &mut [T],
+        sources: &[&[T]; MAX_Q],
+        rows: &mut [&mut [T]; MAX_Q],
         k0: usize,
         collision: &C,
         force: &F,
     ) -> usize
     where
         L: Lattice,
+        T: Real,
         V: Lane<Scalar = T>,
         C: Collision<L, T>,
         F: BodyForce<T>,
     {
-        let grid = self.grid;
-        let nx = grid.nx();
-        let stride = self.row_stride;
-        let first = self.interior_start;
-        let r = self.r as isize;
-        let sources: L::Pops<&[T]> = L::pops_from_fn(|i| {
-            let c = L::C[i];
-            let rs = (r - grid.line_shift(c)) as usize;
-            let start = (((rs * L::Q + i) * stride + first) as isize - c[0] as isize) as usize;
-            &self.src[start..start + nx]
-        });
+        let nx = self.grid.nx();
         let (y, z) = if F::ACTIVE {
-            grid.line_coords(self.r)
+            self.grid.line_coords(self.r)
         } else {
             (0, 0)
         };
-        // Destination rows cut to the interior, so that the block bounds below are provably in
-        // range. (A fixed array rather than a Vec: no allocation per line.)
-        let mut rows: [&mut [T]; MAX_Q] = Default::default();
-        for (slot, row) in rows.iter_mut().zip(out.chunks_exact_mut(stride)) {
-            *slot = &mut row[first..first + nx];
-        }
-        assert!(rows[..L::Q].iter().all(|row| row.len() == nx));
+        // Local copies whose lengths are checked once, so that the bounds checks leave the loop.
+        let sources: L::Pops<&[T]> = L::pops_from_fn(|i| &sources[i][..nx]);
+        let mut local: [&mut [T]; MAX_Q] = core::mem::take(rows);
+        assert!(local[..L::Q].iter().all(|row| row.len() == nx));
         let mut k = k0;
         while k + V::LANES <= nx {
             let mut f = L::pops_from_fn(|_| V::splat(token, T::zero()));
@@ -336,10 +435,11 @@ impl<T: Real> Line<'_, T> {
             }
             L::for_each_direction(
                 #[inline(always)]
-                |i| f[i].store(&mut rows[i][k..k + V::LANES]),
+                |i| f[i].store(&mut local[i][k..k + V::LANES]),
             );
             k += V::LANES;
         }
+        *rows = local;
         k
     }
 }

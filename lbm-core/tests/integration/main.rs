@@ -4,3 +4,4 @@ mod common;
 mod in_place;
 mod invariants;
 mod kernels;
+mod storage;
