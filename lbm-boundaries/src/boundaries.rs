@@ -1,6 +1,6 @@
 //! The complete boundary set of a domain: its sides and its obstacles, as one halo rule.
 
-use lbm_core::{HaloRule, Lattice, Populations, Real};
+use lbm_core::{HaloRule, Lattice, Populations, Real, Stored};
 
 use crate::obstacle::Obstacle;
 use crate::sides::DomainSides;
@@ -36,8 +36,9 @@ impl<T: Real> Boundaries<T> {
     }
 }
 
-impl<L: Lattice, T: Real> HaloRule<L, T> for DomainSides<T> {
-    fn fill(&mut self, f: &mut Populations<L, T>, time: u64) {
+/// The sides alone work on populations in any storage precision.
+impl<L: Lattice, T: Real, S: Stored<T>> HaloRule<L, T, S> for DomainSides<T> {
+    fn fill(&mut self, f: &mut Populations<L, T, S>, time: u64) {
         DomainSides::fill(self, f, time);
     }
 }

@@ -358,7 +358,7 @@ fn lid_corner_links_bounce_back_at_the_mean_wall_velocity() {
     let half = [0.05, 0.0, 0.0];
     let close = |a: f64, b: f64| (a - b).abs() < 1e-15;
     let (right_corner, left_corner) = ([5, 4, 0], [0, 4, 0]);
-    let pulled = crate::sides::pulled::<D2Q9, f64>;
+    let pulled = crate::sides::pulled::<D2Q9, f64, f64>;
     assert!(close(
         pulled(&f, down_left, right_corner),
         bounced(&f, down_left, right_corner, half)
@@ -393,7 +393,7 @@ fn corner_links_take_the_mean_of_the_walls_meeting_there() {
     let down_left = direction::<D2Q9>([-1, -1, 0]);
     let corner = [5, 4, 0];
     let mean = [0.05, -0.03, 0.0];
-    let got = crate::sides::pulled::<D2Q9, f64>(&f, down_left, corner);
+    let got = crate::sides::pulled::<D2Q9, f64, f64>(&f, down_left, corner);
     assert!((got - bounced(&f, down_left, corner, mean)).abs() < 1e-15);
 
     let periodic = DomainSides::periodic()
@@ -402,7 +402,7 @@ fn corner_links_take_the_mean_of_the_walls_meeting_there() {
     let mut f = Populations::<D2Q9, f64>::new(g);
     noisy(&mut f, 13);
     periodic.fill(&mut f, 0);
-    let got = crate::sides::pulled::<D2Q9, f64>(&f, down_left, corner);
+    let got = crate::sides::pulled::<D2Q9, f64, f64>(&f, down_left, corner);
     assert!((got - bounced(&f, down_left, corner, lid)).abs() < 1e-15);
 }
 
@@ -423,10 +423,10 @@ fn lid_edge_links_bounce_back_at_the_mean_wall_velocity_d3q19() {
     sides.fill(&mut f, 0);
     let i = direction::<D3Q19>([-1, 0, -1]);
     let edge = [4, 1, 2];
-    let got = crate::sides::pulled::<D3Q19, f64>(&f, i, edge);
+    let got = crate::sides::pulled::<D3Q19, f64, f64>(&f, i, edge);
     assert!((got - bounced(&f, i, edge, [0.05, 0.0, 0.0])).abs() < 1e-15);
     let inside = [3, 1, 2];
-    let got = crate::sides::pulled::<D3Q19, f64>(&f, i, inside);
+    let got = crate::sides::pulled::<D3Q19, f64, f64>(&f, i, inside);
     assert!((got - bounced(&f, i, inside, lid)).abs() < 1e-15);
 }
 
@@ -556,5 +556,73 @@ fn every_side_and_obstacle_give_the_same_bits_streaming_in_place() {
             0,
             "D3Q19 channel"
         );
+    }
+}
+
+/// Sides on populations stored in less precision: a step of a lid-driven box, a channel with an
+/// inflow and an outflow, each stored in f32 and f16 and in both streaming schemes, is the step
+/// in f64 on the decoded values, rounded where it stores. The ghost values a side computes (the
+/// moving lid's and the inflow's Ladd term) are stored too, so rounded before the pull reads
+/// them: a pulled value is off by at most half an ulp of its deviation from w_i, which the
+/// relaxation (|1 - omega| and omega times the moments, each below 1 here) does not grow past
+/// one ulp; with the rounding of the result, two ulps of the largest deviation bound the
+/// difference.
+#[test]
+fn sides_on_stored_populations_step_as_the_exact_step_rounded() {
+    use lbm_core::{Stored, Streaming};
+    fn worst<S: Stored<f64>>(sides: DomainSides<f64>, streaming: Streaming, ulp: f64) -> f64 {
+        let grid = Grid::new_2d(13, 9).unwrap();
+        let mut exact = Simulation::<D2Q9, f64, _>::new(grid, Bgk::new(0.6).unwrap())
+            .with_halo(sides)
+            .with_streaming(streaming);
+        noisy(exact.populations_mut(), 3);
+        let mut stored = exact.clone().with_storage::<S>();
+        let mut worst: f64 = 0.0;
+        for _ in 0..4 {
+            *exact.populations_mut() = stored.populations().to_storage::<f64>();
+            exact.step();
+            stored.step();
+            let rounded = exact.populations().to_storage::<S>();
+            let mut deviation: f64 = 0.0;
+            let mut differ: f64 = 0.0;
+            for y in 0..9 {
+                for x in 0..13 {
+                    for i in 0..9 {
+                        let a = rounded.get(i, x, y, 0);
+                        let b = stored.populations().get(i, x, y, 0);
+                        deviation = deviation.max((a - <D2Q9 as Lattice>::W[i]).abs());
+                        differ = differ.max((a - b).abs());
+                    }
+                }
+            }
+            worst = worst.max(differ / (2.0 * ulp * deviation));
+        }
+        worst
+    }
+    let lid = DomainSides::closed_box().with_wall(Face::YMax, [0.05, 0.0, 0.0]);
+    let channel = DomainSides::closed_box()
+        .with(
+            Face::XMin,
+            Side::Inflow(Profile::new(Shape::Parabolic, 0.03)),
+        )
+        .with(Face::XMax, Side::Outflow);
+    let resting = DomainSides::closed_box();
+    for streaming in [Streaming::TwoLattice, Streaming::InPlace] {
+        for sides in [lid.clone(), channel.clone()] {
+            let f32_worst = worst::<f32>(sides.clone(), streaming, f32::EPSILON as f64);
+            let f16_worst = worst::<half::f16>(sides, streaming, 2f64.powi(-10));
+            assert!(
+                f32_worst <= 1.0,
+                "f32 {streaming:?}: {f32_worst} of the bound"
+            );
+            assert!(
+                f16_worst <= 1.0,
+                "f16 {streaming:?}: {f16_worst} of the bound"
+            );
+        }
+        // Resting walls copy stored values as they are (opposite directions share a weight):
+        // nothing is rounded but the collision's result.
+        assert_eq!(worst::<f32>(resting.clone(), streaming, 1.0), 0.0);
+        assert_eq!(worst::<half::f16>(resting.clone(), streaming, 1.0), 0.0);
     }
 }

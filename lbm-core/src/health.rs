@@ -6,8 +6,8 @@ use crate::lane::Lane;
 use crate::lattice::Lattice;
 use crate::moments::density_momentum;
 use crate::populations::Populations;
-use crate::storage::Stored;
 use crate::real::Real;
+use crate::storage::Stored;
 
 /// What went wrong in a cell.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -173,9 +173,7 @@ pub fn stream_collide_in_place<L, T, S, C, F>(
             let start = (first as isize - (shift as isize) * L::C[j][0] as isize) as usize;
             start..start + grid.nx()
         };
-        in_compute_precision::<L, T, S>(rows, stride, span, scratch, |rows| {
-            relax(r, rows, shift)
-        });
+        in_compute_precision::<L, T, S>(rows, stride, span, scratch, |rows| relax(r, rows, shift));
     };
     match layout {
         Layout::Pushed => {
@@ -266,7 +264,11 @@ fn in_compute_precision<L, T, S>(
     body(&mut values);
     for j in 0..L::Q {
         let span = span(j);
-        S::encode_run(&mut values[j][span.clone()], T::c(L::W[j]), &mut rows[j][span]);
+        S::encode_run(
+            &mut values[j][span.clone()],
+            T::c(L::W[j]),
+            &mut rows[j][span],
+        );
     }
 }
 
@@ -336,9 +338,13 @@ pub fn stream_collide<L, T, S, C, F>(
                     *s = S::as_compute(source(i))
                         .expect("storage in compute precision holds the values themselves");
                 }
-                in_compute_precision::<L, T, S>(&mut rows, nx, |_| 0..nx, scratch, |rows| {
-                    relax(&sources, rows)
-                });
+                in_compute_precision::<L, T, S>(
+                    &mut rows,
+                    nx,
+                    |_| 0..nx,
+                    scratch,
+                    |rows| relax(&sources, rows),
+                );
                 return;
             }
             // Decoded sources first, then the destination's scratch.
@@ -358,7 +364,12 @@ pub fn stream_collide<L, T, S, C, F>(
                 *v = chunk;
             }
             relax(&sources, &mut values);
-            for (i, (v, row)) in values.iter_mut().zip(rows.iter_mut()).enumerate().take(L::Q) {
+            for (i, (v, row)) in values
+                .iter_mut()
+                .zip(rows.iter_mut())
+                .enumerate()
+                .take(L::Q)
+            {
                 S::encode_run(v, T::c(L::W[i]), row);
             }
         });

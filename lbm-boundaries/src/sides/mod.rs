@@ -30,7 +30,7 @@
 
 use std::sync::OnceLock;
 
-use lbm_core::{Lattice, Populations, Real};
+use lbm_core::{Lattice, Populations, Real, Stored};
 
 use crate::profile::Profile;
 
@@ -182,7 +182,7 @@ impl<T: Real> DomainSides<T> {
     }
 
     /// Applies every side to the halo of `f` at step `time`.
-    pub fn fill<L: Lattice>(&self, f: &mut Populations<L, T>, time: u64) {
+    pub fn fill<L: Lattice, S: Stored<T>>(&self, f: &mut Populations<L, T, S>, time: u64) {
         // Periodic copies only along axes that have a periodic face: on the others every halo slot
         // the interior pulls is written by the face rules below (walls cover the corners).
         let periodic = |a: usize| {
@@ -248,7 +248,12 @@ impl<T: Real> DomainSides<T> {
         }
     }
 
-    fn fill_wall<L: Lattice>(&self, f: &mut Populations<L, T>, face: Face, wall: [T; 3]) {
+    fn fill_wall<L: Lattice, S: Stored<T>>(
+        &self,
+        f: &mut Populations<L, T, S>,
+        face: Face,
+        wall: [T; 3],
+    ) {
         let (axis, inward) = (face.axis(), face.inward());
         let moving: Vec<(usize, T)> = (0..L::Q)
             .filter(|&i| L::C[i][axis] == inward)
@@ -266,17 +271,20 @@ impl<T: Real> DomainSides<T> {
                 let r_ghost = (r_layer as i64 - c[1] as i64) as usize;
                 let src = f.index(L::OPPOSITE[i], 1, r_layer);
                 let dst = f.index(i, (1 - c[0] as i64) as usize, r_ghost);
-                let data = f.data_mut();
-                data.copy_within(src..src + nx, dst);
+                // Opposite directions share a weight, so the stored values copy as they are.
+                f.data_mut().copy_within(src..src + nx, dst);
                 if ladd != T::zero() {
-                    data[dst..dst + nx].iter_mut().for_each(|v| *v += ladd);
+                    for k in dst..dst + nx {
+                        let value = f.value_at(i, k) + ladd;
+                        f.set_value_at(i, k, value);
+                    }
                 }
                 // The diagonal link at each end of the row crosses the corner point.
                 for x in [0, nx - 1] {
                     let cell = [x, layer, 0];
                     if let Some(corner) = self.corner_ladd::<L>(&grid, face, cell, i, wall) {
                         let value = own(f, L::OPPOSITE[i], cell) + corner;
-                        f.data_mut()[dst + x] = value;
+                        f.set_value_at(i, dst + x, value);
                     }
                 }
             }
@@ -351,7 +359,12 @@ impl<T: Real> DomainSides<T> {
         }
     }
 
-    fn fill_zou_he<L: Lattice>(&self, f: &mut Populations<L, T>, face: Face, rule: ZouHe) {
+    fn fill_zou_he<L: Lattice, S: Stored<T>>(
+        &self,
+        f: &mut Populations<L, T, S>,
+        face: Face,
+        rule: ZouHe,
+    ) {
         assert!(
             L::D == 2 && L::Q == 9,
             "Zou-He sides are implemented for D2Q9 only (check DomainSides::supported_on)"
@@ -372,7 +385,9 @@ impl<T: Real> DomainSides<T> {
             match self.corner::<L>(&grid, face, cell) {
                 Corner::None => {}
                 Corner::Wall(wall) => {
-                    zou_he_wall_corner::<L, T>(f, cell, &known, axis, inward, wall, rule, height);
+                    zou_he_wall_corner::<L, T, S>(
+                        f, cell, &known, axis, inward, wall, rule, height,
+                    );
                     return;
                 }
                 Corner::Closed => {
@@ -432,9 +447,9 @@ impl<T: Real> DomainSides<T> {
         });
     }
 
-    pub(crate) fn fill_inflow<L: Lattice>(
+    pub(crate) fn fill_inflow<L: Lattice, S: Stored<T>>(
         &self,
-        f: &mut Populations<L, T>,
+        f: &mut Populations<L, T, S>,
         face: Face,
         profile: Profile,
         time: u64,
@@ -464,7 +479,12 @@ impl<T: Real> DomainSides<T> {
         });
     }
 
-    fn fill_open_pressure<L: Lattice>(&self, f: &mut Populations<L, T>, face: Face, rho: f64) {
+    fn fill_open_pressure<L: Lattice, S: Stored<T>>(
+        &self,
+        f: &mut Populations<L, T, S>,
+        face: Face,
+        rho: f64,
+    ) {
         let grid = *f.grid();
         let (axis, inward) = (face.axis(), face.inward());
         Self::for_each_node(&grid, face, |cell| {
@@ -495,7 +515,11 @@ impl<T: Real> DomainSides<T> {
         });
     }
 
-    pub(crate) fn fill_outflow<L: Lattice>(&self, f: &mut Populations<L, T>, face: Face) {
+    pub(crate) fn fill_outflow<L: Lattice, S: Stored<T>>(
+        &self,
+        f: &mut Populations<L, T, S>,
+        face: Face,
+    ) {
         let grid = *f.grid();
         let (axis, inward) = (face.axis(), face.inward());
         Self::for_each_node(&grid, face, |cell| {
@@ -530,8 +554,8 @@ enum Corner {
 /// leaving the wall (the other diagonal came from the wall). Mass, normal momentum and the
 /// wall-normal momentum (zero) fix them and, on a velocity side, rho.
 #[allow(clippy::too_many_arguments)]
-fn zou_he_wall_corner<L: Lattice, T: Real>(
-    f: &mut Populations<L, T>,
+fn zou_he_wall_corner<L: Lattice, T: Real, S: Stored<T>>(
+    f: &mut Populations<L, T, S>,
     cell: [usize; 3],
     known: &[f64; 9],
     axis: usize,
@@ -577,8 +601,8 @@ enum ZouHe {
 }
 
 /// Halo coordinates (x, line) of the cell `cell - c_i`.
-fn source<L: Lattice, T: Real>(
-    f: &Populations<L, T>,
+fn source<L: Lattice, T: Real, S: Stored<T>>(
+    f: &Populations<L, T, S>,
     i: usize,
     cell: [usize; 3],
 ) -> (usize, usize) {
@@ -600,24 +624,32 @@ fn ladd_term<L: Lattice, T: Real>(i: usize, wall: [f64; 3]) -> T {
 }
 
 /// Population `i` the node `cell` will pull (post-collision value at `cell - c_i`).
-pub(crate) fn pulled<L: Lattice, T: Real>(f: &Populations<L, T>, i: usize, cell: [usize; 3]) -> T {
+pub(crate) fn pulled<L: Lattice, T: Real, S: Stored<T>>(
+    f: &Populations<L, T, S>,
+    i: usize,
+    cell: [usize; 3],
+) -> T {
     let (xt, r) = source(f, i, cell);
-    f.data()[f.index(i, xt, r)]
+    f.value_at(i, f.index(i, xt, r))
 }
 
 /// Writes the value node `cell` will pull as population `i`.
-pub(crate) fn set_ghost<L: Lattice, T: Real>(
-    f: &mut Populations<L, T>,
+pub(crate) fn set_ghost<L: Lattice, T: Real, S: Stored<T>>(
+    f: &mut Populations<L, T, S>,
     i: usize,
     cell: [usize; 3],
     value: T,
 ) {
     let (xt, r) = source(f, i, cell);
     let k = f.index(i, xt, r);
-    f.data_mut()[k] = value;
+    f.set_value_at(i, k, value);
 }
 
 /// The node's own post-collision population `i`.
-fn own<L: Lattice, T: Real>(f: &Populations<L, T>, i: usize, cell: [usize; 3]) -> T {
+fn own<L: Lattice, T: Real, S: Stored<T>>(
+    f: &Populations<L, T, S>,
+    i: usize,
+    cell: [usize; 3],
+) -> T {
     f.get(i, cell[0], cell[1], cell[2])
 }

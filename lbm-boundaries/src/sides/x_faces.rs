@@ -7,7 +7,7 @@
 //! the loads of the whole face come first, with nothing between them, so that they are in flight
 //! together; the writes follow. The values are those of the per-node path, bit for bit (tested).
 
-use lbm_core::{Grid, Lattice, Populations, Real};
+use lbm_core::{Grid, Lattice, Populations, Real, Stored};
 
 use super::{Corner, DomainSides, Face};
 use crate::profile::{Profile, Shape};
@@ -58,9 +58,9 @@ impl<T: Real> DomainSides<T> {
     }
 
     /// [`Self::fill_inflow`] on an x-face of a 2D lattice.
-    pub(crate) fn fill_inflow_x_2d<L: Lattice>(
+    pub(crate) fn fill_inflow_x_2d<L: Lattice, S: Stored<T>>(
         &self,
-        f: &mut Populations<L, T>,
+        f: &mut Populations<L, T, S>,
         face: Face,
         profile: Profile,
         time: u64,
@@ -68,11 +68,12 @@ impl<T: Real> DomainSides<T> {
         debug_assert!(L::D == 2 && face.axis() == 0);
         let grid = *f.grid();
         let (ny, xt, inward) = (grid.ny(), layer_xt(&grid, face), face.inward());
-        let data = f.data();
         let rho: Vec<f64> = (0..ny)
             .map(|y| {
                 let r = grid.line(y, 0);
-                (0..L::Q).map(|i| data[f.index(i, xt, r)].f64()).sum()
+                (0..L::Q)
+                    .map(|i| f.value_at(i, f.index(i, xt, r)).f64())
+                    .sum()
             })
             .collect();
         let table =
@@ -103,15 +104,20 @@ impl<T: Real> DomainSides<T> {
                     shifted(xt, c[0]),
                     grid.line_total(shifted(y + 1, c[1]), 0),
                 );
-                let data = f.data_mut();
-                data[ghost] = data[own] + T::c(ladd);
+                // Opposite directions share a weight: the value stored for opp(i) decodes as i.
+                let value = f.value_at(i, own) + T::c(ladd);
+                f.set_value_at(i, ghost, value);
             }
         }
     }
 
     /// [`Self::fill_outflow`] on an x-face of a 2D lattice: each incoming population is the one
     /// the next node inside pulls, which lies on the same population row one cell further in.
-    pub(crate) fn fill_outflow_x_2d<L: Lattice>(&self, f: &mut Populations<L, T>, face: Face) {
+    pub(crate) fn fill_outflow_x_2d<L: Lattice, S: Stored<T>>(
+        &self,
+        f: &mut Populations<L, T, S>,
+        face: Face,
+    ) {
         debug_assert!(L::D == 2 && face.axis() == 0);
         let grid = *f.grid();
         let (ny, xt, inward) = (grid.ny(), layer_xt(&grid, face), face.inward());
