@@ -8,7 +8,8 @@
 #
 # Environment (lists are comma-separated): LATTICE (d2q9, or d3q19: an N^3 box; srt and trt only),
 # OPS (srt; srt, trt, kbc), N (1024), PREC (f64),
-# THREADS (1), REPS (3), STREAMING (auto: what `conduit bench` uses by default), MIN_TIME (1),
+# THREADS (1), REPS (3), STREAMING (auto: what `conduit bench` uses by default), STORAGE (unset:
+# ours stores its populations in PREC, as lbmpy does; f32 or f16: `conduit bench --storage`), MIN_TIME (1),
 # TARGET (auto: AVX-512 where the CPU has it, AVX2 otherwise), TABLE (unset: print only),
 # CONDUIT (a built `conduit` binary to use instead of building one).
 set -euo pipefail
@@ -23,6 +24,7 @@ streaming=${STREAMING:-auto}
 min_time=${MIN_TIME:-1}
 target=${TARGET:-auto}
 lattice=${LATTICE:-d2q9}
+storage=${STORAGE:-}
 case $lattice in d2q9) power=2 ;; d3q19) power=3 ;; *) echo "LATTICE: $lattice is not d2q9 or d3q19" >&2; exit 2 ;; esac
 
 if [ ! -x "$work/.venv/bin/python" ]; then
@@ -58,9 +60,9 @@ for op in ${ops//,/ }; do
                     step+=("$(python3 -c 'import json,sys; print(json.loads(open(sys.argv[1]).readline())["step_mlups"])' "$work/round.json")")
                     kernel+=("$(python3 -c 'import json,sys; print(json.loads(open(sys.argv[1]).readline())["kernel_mlups"])' "$work/round.json")")
                     line=$("$conduit" --threads "$t" --json bench --lattice "$lattice" --n "$n" --precision "$prec" \
-                        --operator "$ours" --tau 0.5555555555555556 --streaming "$streaming" | tail -1)
+                        --operator "$ours" --tau 0.5555555555555556 --streaming "$streaming" ${storage:+--storage "$storage"} | tail -1)
                     mine+=("$(python3 -c 'import json,sys; print(json.loads(sys.argv[1])["mlups"])' "$line")")
-                    used=$(python3 -c 'import json,sys; print(json.loads(sys.argv[1])["details"]["streaming_used"])' "$line")
+                    used=$(python3 -c 'import json,sys; d = json.loads(sys.argv[1])["details"]; print(d["streaming_used"] + ("" if d["storage"] == sys.argv[2] else ", stored in " + d["storage"]))' "$line" "$prec")
                 done
                 s=$(printf '%s\n' "${step[@]}" | median)
                 k=$(printf '%s\n' "${kernel[@]}" | median)
@@ -81,7 +83,7 @@ header="| lbmpy / ours (streaming) | precision | N | threads | lbmpy step | lbmp
 table=$(printf '%s\n' "$header" "${rows[@]}")
 echo "$table"
 if [ -n "${TABLE:-}" ]; then
-    stamp="Measured $(date -u +%Y-%m-%d) by \`LATTICE=$lattice OPS=$ops N=$sizes PREC=$precs THREADS=$threads_list REPS=$reps STREAMING=$streaming scripts/compare-lbmpy.sh\`, medians of $reps alternating rounds, on: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs), $(nproc) cores."
+    stamp="Measured $(date -u +%Y-%m-%d) by \`LATTICE=$lattice OPS=$ops N=$sizes PREC=$precs THREADS=$threads_list REPS=$reps STREAMING=$streaming${storage:+ STORAGE=$storage} scripts/compare-lbmpy.sh\`, medians of $reps alternating rounds, on: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs), $(nproc) cores."
     python3 - "$TABLE" "$stamp" "$table" <<'EOF'
 import sys
 path, stamp, table = sys.argv[1:]

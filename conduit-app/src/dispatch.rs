@@ -94,6 +94,73 @@ impl PrecisionArg {
     }
 }
 
+/// Storage precision choice: what the populations are kept in between steps.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum StorageArg {
+    /// Double precision, as computed in f64.
+    F64,
+    /// Single precision (shifted by the lattice weights below f64 compute).
+    F32,
+    /// IEEE half precision, shifted by the lattice weights and scaled by 2^15 (FP16S, Lehmann
+    /// et al. 2022).
+    F16,
+}
+
+impl StorageArg {
+    /// Lower-case name, as in the reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            StorageArg::F64 => "f64",
+            StorageArg::F32 => "f32",
+            StorageArg::F16 => "f16",
+        }
+    }
+
+    /// Bytes of one stored population.
+    pub fn bytes(self) -> usize {
+        match self {
+            StorageArg::F64 => 8,
+            StorageArg::F32 => 4,
+            StorageArg::F16 => 2,
+        }
+    }
+
+    /// The storage of a computation in `precision`: `storage`, or the precision itself where
+    /// none is given; refused where it would hold more digits than the computation has, and
+    /// for f16 under f64 compute (the f16 rounding sets the accuracy there, as under f32 compute
+    /// at twice the cost).
+    pub fn resolve(storage: Option<StorageArg>, precision: PrecisionArg) -> Result<StorageArg> {
+        let (own, allowed) = match precision {
+            PrecisionArg::F32 => (StorageArg::F32, "f32, f16"),
+            PrecisionArg::F64 => (StorageArg::F64, "f64, f32; f16 with --precision f32"),
+        };
+        let storage = storage.unwrap_or(own);
+        let refused = storage.bytes() > own.bytes()
+            || (precision == PrecisionArg::F64 && storage == StorageArg::F16);
+        if refused {
+            anyhow::bail!(
+                "--storage = {} is out of range for --precision {}: populations are stored in at most the precision they are computed in, and f16 under f32 compute (allowed: {})",
+                storage.name(),
+                precision.name(),
+                allowed
+            );
+        }
+        Ok(storage)
+    }
+
+    /// Runs `job` with populations of compute precision `T` stored as this choice says.
+    pub fn run<T: Real, J: lbm_core::StorageJob<T>>(self, job: J) -> Result<J::Output> {
+        T::with_storage(self.bytes(), job).ok_or_else(|| {
+            anyhow::anyhow!(
+                "--storage = {}: populations computed in {} cannot be stored so",
+                self.name(),
+                T::NAME
+            )
+        })
+    }
+}
+
 /// Kernel code path choice.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]

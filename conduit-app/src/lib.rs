@@ -6,7 +6,7 @@
 //! the command runs; `docs/architecture.md` maps its modules.
 //!
 //! ```
-//! use conduit_app::dispatch::{LatticeArg, OperatorArg, OperatorSpec, PrecisionArg};
+//! use conduit_app::dispatch::{LatticeArg, OperatorArg, OperatorSpec, PrecisionArg, StorageArg};
 //! use conduit_app::validate::taylor_green::TaylorGreen;
 //! let spec = OperatorSpec::new(OperatorArg::Bgk, 0.8);
 //! let job = TaylorGreen {
@@ -14,6 +14,7 @@
 //!     kernel: lbm_core::Kernel::Simd,
 //!     streaming: lbm_core::Streaming::Auto,
 //!     steps: None,
+//!     storage: StorageArg::F64,
 //! };
 //! let run = job.run_with(LatticeArg::D2q9, PrecisionArg::F64, spec)?;
 //! assert!(run.l2_velocity < 0.03); // 1.96e-2 expected at N = 16 (refdata)

@@ -59,6 +59,6 @@ pub use lattice::{D2Q9, D3Q19, D3Q27, Lattice};
 pub use populations::{Layout, Populations};
 pub use real::Real;
 pub use simulation::Simulation;
-pub use storage::Stored;
+pub use storage::{StorageJob, Stored};
 pub use stream::{Kernel, Streaming};
 pub use units::Units;

@@ -3,7 +3,7 @@
 use core::fmt::{Debug, Display};
 
 use crate::lane::{Lane, SimdF32, SimdF64};
-use crate::storage::Stored;
+use crate::storage::{StorageJob, Stored};
 
 /// A floating-point type a lattice computes in (`f32` or `f64`), and can be stored in as it is.
 ///
@@ -30,6 +30,9 @@ pub trait Real:
     fn c(x: f64) -> Self;
     /// Widening conversion to `f64`.
     fn f64(self) -> f64;
+    /// Runs `job` with populations stored in `bytes` bytes each, shifted by their weights below
+    /// the compute precision: f64 in 8 or 4, f32 in 4 or 2 (IEEE half); `None` otherwise.
+    fn with_storage<J: StorageJob<Self>>(bytes: usize, job: J) -> Option<J::Output>;
 }
 
 impl Real for f64 {
@@ -44,6 +47,15 @@ impl Real for f64 {
     fn f64(self) -> f64 {
         self
     }
+    fn with_storage<J: StorageJob<Self>>(bytes: usize, job: J) -> Option<J::Output> {
+        // f64 in half precision (`half::f16: Stored<f64>`) is left to callers that name it: the
+        // f16 rounding sets the accuracy there, as it does under f32 compute at twice the cost.
+        match bytes {
+            8 => Some(job.run::<f64>()),
+            4 => Some(job.run::<f32>()),
+            _ => None,
+        }
+    }
 }
 
 impl Real for f32 {
@@ -57,5 +69,12 @@ impl Real for f32 {
     #[inline(always)]
     fn f64(self) -> f64 {
         self as f64
+    }
+    fn with_storage<J: StorageJob<Self>>(bytes: usize, job: J) -> Option<J::Output> {
+        match bytes {
+            4 => Some(job.run::<f32>()),
+            2 => Some(job.run::<half::f16>()),
+            _ => None,
+        }
     }
 }

@@ -15,9 +15,11 @@
 //! so a storage slot's weight is that of its slot index in every layout
 //! ([`crate::populations::Layout`]).
 
-use half::slice::HalfFloatSliceExt;
-
+use crate::lane::Lane;
 use crate::real::Real;
+
+/// Most lanes a SIMD vector holds (f32 on AVX-512).
+const MAX_LANES: usize = 16;
 
 /// How a population of compute precision `T` is stored.
 pub trait Stored<T: Real>: Copy + Send + Sync + Default + core::fmt::Debug + 'static {
@@ -33,6 +35,10 @@ pub trait Stored<T: Real>: Copy + Send + Sync + Default + core::fmt::Debug + 'st
     fn as_compute(values: &[Self]) -> Option<&[T]>;
     /// The values themselves, mutable, where they are stored as they are.
     fn as_compute_mut(values: &mut [Self]) -> Option<&mut [T]>;
+    /// The populations of `V::LANES` consecutive cells of one slot (weight `w`), as lanes.
+    fn load_lanes<V: Lane<Scalar = T>>(token: V::Token, values: &[Self], w: T) -> V;
+    /// Stores the `V::LANES` populations `x` of one slot (weight `w`) into `values`.
+    fn store_lanes<V: Lane<Scalar = T>>(x: V, values: &mut [Self], w: T);
     /// Decodes a run of values of one slot (weight `w`) into `out` (the same length).
     #[inline(always)]
     fn decode_run(values: &[Self], w: T, out: &mut [T]) {
@@ -70,6 +76,14 @@ macro_rules! exact {
             fn as_compute_mut(values: &mut [Self]) -> Option<&mut [$t]> {
                 Some(values)
             }
+            #[inline(always)]
+            fn load_lanes<V: Lane<Scalar = $t>>(token: V::Token, values: &[Self], _w: $t) -> V {
+                V::load(token, values)
+            }
+            #[inline(always)]
+            fn store_lanes<V: Lane<Scalar = $t>>(x: V, values: &mut [Self], _w: $t) {
+                x.store(values)
+            }
         }
     };
 }
@@ -94,12 +108,71 @@ impl Stored<f64> for f32 {
     fn as_compute_mut(_: &mut [Self]) -> Option<&mut [f64]> {
         None
     }
+    #[inline(always)]
+    fn load_lanes<V: Lane<Scalar = f64>>(token: V::Token, values: &[Self], w: f64) -> V {
+        let mut lanes = [0.0f64; MAX_LANES];
+        Self::decode_run(&values[..V::LANES], w, &mut lanes[..V::LANES]);
+        V::load(token, &lanes)
+    }
+    #[inline(always)]
+    fn store_lanes<V: Lane<Scalar = f64>>(x: V, values: &mut [Self], w: f64) {
+        let mut lanes = [0.0f64; MAX_LANES];
+        x.store(&mut lanes);
+        Self::encode_run(&mut lanes[..V::LANES], w, &mut values[..V::LANES]);
+    }
 }
 
-/// Scale of the shifted value in half precision (FP16S): 2^15.
-const HALF_SCALE: f32 = 32768.0;
-/// Its inverse, 2^-15 (exact).
-const HALF_UNSCALE: f32 = 1.0 / 32768.0;
+// Half precision: the stored value is h = f16((f_i - w_i) * 2^15), rounded to nearest even.
+// The conversions are written out in integer operations without branches, which the compiler
+// vectorises over a block of cells (measured, D2Q9 f32 at 4096^2 on two threads: 259 MLUPS,
+// against 242 with F16C's instructions called per block through `core::arch`, which need
+// `unsafe`, and 169 with branch-free exact rounding of f16 subnormals). Multiplying the
+// deviation by 2^15 * 2^-112 = 2^-97 (exact, one rounding for the fused multiply-add) puts an
+// f16's exponent and mantissa at the top of an f32's exponent and mantissa fields, so h is the
+// f32's bits shifted right by 13, rounded to nearest even on the bits shifted out; f16
+// subnormals land on f32 subnormals, continuously. Where the deviation is that small (below
+// 2^-29, 1.9e-9) the multiply rounds first, to 2^-13 of an f16 subnormal's spacing, so a value
+// within that of a halfway point may round the other way: an error below 2^-39 (2e-12) in f_i.
+
+/// 2^-97: the FP16S scale 2^15 and the exponent bias shift 2^-112 together.
+const F32_TO_HALF: f32 = f32::from_bits((127 - 97) << 23);
+/// 2^97, its inverse.
+const HALF_TO_F32: f32 = f32::from_bits((127 + 97) << 23);
+/// f16 bits of infinity: the exponent field all ones.
+const HALF_INFINITY: u32 = 0x7c00;
+
+/// `a` where `condition` holds, else `b`, through a bit mask (which vectorises where a branch
+/// does not).
+#[inline(always)]
+fn choose(condition: bool, a: u32, b: u32) -> u32 {
+    let mask = u32::from(condition).wrapping_neg();
+    (a & mask) | (b & !mask)
+}
+
+/// The population stored as FP16S `h`, computed in f32 (one rounding; infinity and NaN kept).
+#[inline(always)]
+fn half_to_f32(h: u16, w: f32) -> f32 {
+    let h = u32::from(h);
+    let sign = (h & 0x8000) << 16;
+    let magnitude = h & 0x7fff;
+    let finite = magnitude << 13;
+    let non_finite = 0x7f80_0000 | ((magnitude & 0x3ff) << 13);
+    let bits = choose(magnitude >= HALF_INFINITY, non_finite, finite) | sign;
+    // The product by 2^97 is exact (infinity stays infinite): one rounding, in the addition.
+    f32::from_bits(bits).mul_add(HALF_TO_F32, w)
+}
+
+/// The FP16S bits of population `x` of weight `w`, computed in f32: rounded to nearest even,
+/// overflow to infinity, NaN to NaN.
+#[inline(always)]
+fn f32_to_half(x: f32, w: f32) -> u16 {
+    let bits = x.mul_add(F32_TO_HALF, -w * F32_TO_HALF).to_bits();
+    let sign = (bits >> 16) & 0x8000;
+    let magnitude = bits & 0x7fff_ffff;
+    let rounded = (magnitude + 0x0fff + ((magnitude >> 13) & 1)) >> 13;
+    let h = choose(magnitude > 0x7f80_0000, 0x7e00, rounded.min(HALF_INFINITY));
+    (h | sign) as u16
+}
 
 /// f32 populations kept in IEEE half precision, shifted by their weight and scaled by 2^15.
 impl Stored<f32> for half::f16 {
@@ -107,11 +180,11 @@ impl Stored<f32> for half::f16 {
     const EXACT: bool = false;
     #[inline(always)]
     fn decode(self, w: f32) -> f32 {
-        self.to_f32() * HALF_UNSCALE + w
+        half_to_f32(self.to_bits(), w)
     }
     #[inline(always)]
     fn encode(x: f32, w: f32) -> Self {
-        half::f16::from_f32((x - w) * HALF_SCALE)
+        half::f16::from_bits(f32_to_half(x, w))
     }
     fn as_compute(_: &[Self]) -> Option<&[f32]> {
         None
@@ -120,33 +193,32 @@ impl Stored<f32> for half::f16 {
         None
     }
     #[inline(always)]
-    fn decode_run(values: &[Self], w: f32, out: &mut [f32]) {
-        // `half` converts runs with F16C where the CPU has it (detected at run time).
-        values.convert_to_f32_slice(out);
-        for o in out.iter_mut() {
-            *o = *o * HALF_UNSCALE + w;
-        }
+    fn load_lanes<V: Lane<Scalar = f32>>(token: V::Token, values: &[Self], w: f32) -> V {
+        let mut lanes = [0.0f32; MAX_LANES];
+        Self::decode_run(&values[..V::LANES], w, &mut lanes[..V::LANES]);
+        V::load(token, &lanes)
     }
     #[inline(always)]
-    fn encode_run(x: &mut [f32], w: f32, out: &mut [Self]) {
-        for v in x.iter_mut() {
-            *v = (*v - w) * HALF_SCALE;
-        }
-        out.convert_from_f32_slice(x);
+    fn store_lanes<V: Lane<Scalar = f32>>(x: V, values: &mut [Self], w: f32) {
+        let mut lanes = [0.0f32; MAX_LANES];
+        x.store(&mut lanes);
+        Self::encode_run(&mut lanes[..V::LANES], w, &mut values[..V::LANES]);
     }
 }
 
-/// f64 populations kept in IEEE half precision, shifted by their weight and scaled by 2^15.
+/// f64 populations kept in IEEE half precision, shifted by their weight and scaled by 2^15:
+/// the deviation is taken in f64, rounded to f32 and then stored as f32 populations are (two
+/// roundings; the second decides, but at a halfway case the first has just made).
 impl Stored<f64> for half::f16 {
     const STORAGE_NAME: &'static str = "f16";
     const EXACT: bool = false;
     #[inline(always)]
     fn decode(self, w: f64) -> f64 {
-        self.to_f64() * HALF_UNSCALE as f64 + w
+        f64::from(half_to_f32(self.to_bits(), 0.0)) + w
     }
     #[inline(always)]
     fn encode(x: f64, w: f64) -> Self {
-        half::f16::from_f64((x - w) * HALF_SCALE as f64)
+        half::f16::from_bits(f32_to_half((x - w) as f32, 0.0))
     }
     fn as_compute(_: &[Self]) -> Option<&[f64]> {
         None
@@ -155,19 +227,26 @@ impl Stored<f64> for half::f16 {
         None
     }
     #[inline(always)]
-    fn decode_run(values: &[Self], w: f64, out: &mut [f64]) {
-        values.convert_to_f64_slice(out);
-        for o in out.iter_mut() {
-            *o = *o * HALF_UNSCALE as f64 + w;
-        }
+    fn load_lanes<V: Lane<Scalar = f64>>(token: V::Token, values: &[Self], w: f64) -> V {
+        let mut lanes = [0.0f64; MAX_LANES];
+        Self::decode_run(&values[..V::LANES], w, &mut lanes[..V::LANES]);
+        V::load(token, &lanes)
     }
     #[inline(always)]
-    fn encode_run(x: &mut [f64], w: f64, out: &mut [Self]) {
-        for v in x.iter_mut() {
-            *v = (*v - w) * HALF_SCALE as f64;
-        }
-        out.convert_from_f64_slice(x);
+    fn store_lanes<V: Lane<Scalar = f64>>(x: V, values: &mut [Self], w: f64) {
+        let mut lanes = [0.0f64; MAX_LANES];
+        x.store(&mut lanes);
+        Self::encode_run(&mut lanes[..V::LANES], w, &mut values[..V::LANES]);
     }
+}
+
+/// A computation generic over how populations of compute precision `T` are stored: the one
+/// place a run-time storage choice becomes a type is [`Real::with_storage`].
+pub trait StorageJob<T: Real> {
+    /// What it returns.
+    type Output;
+    /// Runs with populations stored as `S`.
+    fn run<S: Stored<T>>(self) -> Self::Output;
 }
 
 #[cfg(test)]
@@ -209,6 +288,29 @@ mod tests {
             prop_assert!(((back32 - x32) as f64).abs() <= bound32, "x {x32}, w {w32}: back {back32}");
         }
 
+        /// Populations round as IEEE 754 does (`half`'s own conversion, to nearest even) from
+        /// their scaled deviation (x - w) 2^15, computed with one rounding, and decode exactly,
+        /// wherever that deviation is a normal f16 (the subnormals: the module's note). In f64
+        /// the deviation is rounded to f32 first.
+        #[test]
+        fn half_conversions_round_as_ieee(w in 0.0f64..0.5, d in -1.9f64..1.9, tiny in -28i32..0) {
+            for d in [d, d * 2f64.powi(tiny)] {
+                let x = w + d;
+                let (x32, w32) = (x as f32, w as f32);
+                let y32 = x32.mul_add(32768.0, -w32 * 32768.0);
+                if y32.abs() < 2f32.powi(-14) {
+                    continue;
+                }
+                let h32 = <half::f16 as Stored<f32>>::encode(x32, w32);
+                prop_assert_eq!(h32.to_bits(), half::f16::from_f32(y32).to_bits());
+                prop_assert_eq!(Stored::<f32>::decode(h32, w32), h32.to_f32().mul_add(1.0 / 32768.0, w32));
+                let y64 = ((x - w) as f32) * 32768.0;
+                let h64 = <half::f16 as Stored<f64>>::encode(x, w);
+                prop_assert_eq!(h64.to_bits(), half::f16::from_f32(y64).to_bits());
+                prop_assert_eq!(Stored::<f64>::decode(h64, w), h64.to_f64() / 32768.0 + w);
+            }
+        }
+
         /// A run decodes and encodes as its values one by one.
         #[test]
         fn runs_convert_as_single_values(values in proptest::collection::vec(-0.4f64..0.9, 1..40), w in 0.0f64..0.5) {
@@ -233,5 +335,33 @@ mod tests {
             check::<f32, half::f16>(&values, w)?;
             check::<f64, f64>(&values, w)?;
         }
+    }
+
+    /// Every f16 bit pattern decodes to its IEEE value (scaled by 2^-15; infinities and NaN
+    /// kept).
+    #[test]
+    fn every_half_decodes_to_its_value() {
+        for bits in 0..=u16::MAX {
+            let h = half::f16::from_bits(bits);
+            let ours = half_to_f32(bits, 0.0);
+            let ieee = h.to_f32() / 32768.0;
+            // Equal as numbers: with w = 0 a negative zero comes back as +0 (-0 + 0 = +0).
+            assert!(ours == ieee || (ours.is_nan() && ieee.is_nan()), "{h:?}");
+        }
+    }
+
+    /// Past the range of FP16S (|f - w| >= 2) a population is stored as infinity and decodes as
+    /// infinity, NaN as NaN, which the health check reports; zero deviation is exactly w.
+    #[test]
+    fn half_overflow_and_nan_stay_non_finite() {
+        for x in [2.5f64, -3.0, f64::NAN, f64::INFINITY] {
+            let h = <half::f16 as Stored<f64>>::encode(x, 0.1);
+            assert!(!Stored::<f64>::decode(h, 0.1f64).is_finite(), "{x}");
+            let x = x as f32;
+            let h = <half::f16 as Stored<f32>>::encode(x, 0.1);
+            assert!(!Stored::<f32>::decode(h, 0.1f32).is_finite(), "{x}");
+        }
+        let h = <half::f16 as Stored<f64>>::encode(0.25, 0.25);
+        assert_eq!(Stored::<f64>::decode(h, 0.25f64), 0.25);
     }
 }

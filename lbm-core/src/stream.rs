@@ -123,8 +123,8 @@ fn min_lines(grid: &Grid) -> usize {
 /// swapped layout, a local step from the pushed one. The plain layout must first become the
 /// swapped one (the simulation does it).
 ///
-/// Populations stored in less precision than `T` ([`Stored`]) are decoded line by line into a
-/// scratch of compute precision, relaxed by the same kernel, and encoded back.
+/// Populations stored in less precision than `T` ([`Stored`]) are decoded as each block of
+/// cells is loaded and encoded as it is stored: the collision runs in `T` on the same code.
 pub fn stream_collide_in_place<L, T, S, C, F>(
     f: &mut Populations<L, T, S>,
     collision: &C,
@@ -146,7 +146,7 @@ pub fn stream_collide_in_place<L, T, S, C, F>(
     // Both steps read population i from slot i and write f*_i to slot opp(i) of `rows`; the
     // pushing step lays its rows out so that this holds and shifts the read back by c_i and the
     // write forward by c_i (`shift` 1, the local step 0). One kernel serves both steps.
-    let relax = |r: usize, rows: &mut [&mut [T]; MAX_Q], shift: usize| {
+    let run = |r: usize, rows: &mut [&mut [S]; MAX_Q], shift: usize| {
         let line = InPlaceLine {
             grid: &grid,
             r,
@@ -155,25 +155,16 @@ pub fn stream_collide_in_place<L, T, S, C, F>(
         };
         match kernel {
             Kernel::Scalar => {
-                line.run::<L, T, T, C, F>((), rows, 0, collision, force);
+                line.run::<L, T, S, T, C, F>((), rows, 0, collision, force);
             }
             Kernel::Simd => simd_or_scalar!(
                 level,
-                simd => line.run_simd::<_, L, C, F, T>(simd, rows, collision, force),
+                simd => line.run_simd::<_, L, C, F, T, S>(simd, rows, collision, force),
                 {
-                    line.run::<L, T, T, C, F>((), rows, 0, collision, force);
+                    line.run::<L, T, S, T, C, F>((), rows, 0, collision, force);
                 }
             ),
         }
-    };
-    // Slot j is read and written at the same cells: f_j from x - shift c_j, and f*_opp(j)
-    // (which moves along -c_j) to x + shift c_opp(j), the same offset.
-    let run = |r: usize, rows: &mut [&mut [S]; MAX_Q], shift: usize, scratch: &mut Vec<T>| {
-        let span = |j: usize| {
-            let start = (first as isize - (shift as isize) * L::C[j][0] as isize) as usize;
-            start..start + grid.nx()
-        };
-        in_compute_precision::<L, T, S>(rows, stride, span, scratch, |rows| relax(r, rows, shift));
     };
     match layout {
         Layout::Pushed => {
@@ -182,7 +173,7 @@ pub fn stream_collide_in_place<L, T, S, C, F>(
                 .par_chunks_mut(L::Q * stride)
                 .with_min_len(min_lines)
                 .enumerate()
-                .for_each_init(Vec::new, |scratch, (r, line)| {
+                .for_each(|(r, line)| {
                     if !grid.is_interior_line(r) {
                         return;
                     }
@@ -190,7 +181,7 @@ pub fn stream_collide_in_place<L, T, S, C, F>(
                     for (slot, row) in rows.iter_mut().zip(line.chunks_exact_mut(stride)) {
                         *slot = row;
                     }
-                    run(r, &mut rows, 0, scratch);
+                    run(r, &mut rows, 0);
                 });
             f.set_layout(Layout::Swapped);
         }
@@ -216,66 +207,17 @@ pub fn stream_collide_in_place<L, T, S, C, F>(
             owned
                 .into_par_iter()
                 .with_min_len(min_lines)
-                .for_each_init(Vec::new, |scratch, (r, mut rows)| {
-                    run(r, &mut rows, 1, scratch)
-                });
+                .for_each(|(r, mut rows)| run(r, &mut rows, 1));
             f.set_layout(Layout::Pushed);
         }
         Layout::Plain => panic!("the in-place step starts from the swapped layout"),
     }
 }
 
-/// Runs `body` on `rows` (each `len` long) as values of compute precision: the rows themselves
-/// where they are stored as they are, else a `scratch` holding slot j's `span(j)` decoded,
-/// which is encoded back into the same span afterwards (the values `body` may read and write).
-/// The rows are spent either way.
-#[inline(always)]
-fn in_compute_precision<L, T, S>(
-    rows: &mut [&mut [S]; MAX_Q],
-    len: usize,
-    span: impl Fn(usize) -> core::ops::Range<usize>,
-    scratch: &mut Vec<T>,
-    body: impl FnOnce(&mut [&mut [T]; MAX_Q]),
-) where
-    L: Lattice,
-    T: Real,
-    S: Stored<T>,
-{
-    let mut values: [&mut [T]; MAX_Q] = Default::default();
-    if S::EXACT {
-        for (v, row) in values.iter_mut().zip(rows.iter_mut()).take(L::Q) {
-            *v = S::as_compute_mut(core::mem::take(row))
-                .expect("storage in compute precision holds the values themselves");
-        }
-        body(&mut values);
-        return;
-    }
-    scratch.resize(L::Q * len, T::zero());
-    for (j, (v, chunk)) in values
-        .iter_mut()
-        .zip(scratch.chunks_exact_mut(len))
-        .enumerate()
-        .take(L::Q)
-    {
-        let span = span(j);
-        S::decode_run(&rows[j][span.clone()], T::c(L::W[j]), &mut chunk[span]);
-        *v = chunk;
-    }
-    body(&mut values);
-    for j in 0..L::Q {
-        let span = span(j);
-        S::encode_run(
-            &mut values[j][span.clone()],
-            T::c(L::W[j]),
-            &mut rows[j][span],
-        );
-    }
-}
-
 /// One fused pull stream + collide from `src` (halo filled) into `dst`.
 ///
-/// Populations stored in less precision than `T` are decoded line by line into a scratch of
-/// compute precision, relaxed by the same kernel, and encoded back.
+/// Populations stored in less precision than `T` are decoded as each block of cells is loaded
+/// and encoded as it is stored: the collision runs in `T` on the same code.
 pub fn stream_collide<L, T, S, C, F>(
     src: &Populations<L, T, S>,
     dst: &mut Populations<L, T, S>,
@@ -293,123 +235,70 @@ pub fn stream_collide<L, T, S, C, F>(
     assert_eq!(grid, *dst.grid(), "source and destination grids differ");
     assert_supported::<L>();
     let len = src.line_len();
-    let (stride, first) = (src.row_stride(), src.interior_start());
+    let (row_stride, interior_start) = (src.row_stride(), src.interior_start());
     let src = src.data();
     let level = fearless_simd::Level::new();
     let min_lines = min_lines(&grid);
-    let nx = grid.nx();
     dst.data_mut()
         .par_chunks_mut(len)
         .with_min_len(min_lines)
         .enumerate()
-        .for_each_init(Vec::new, |scratch: &mut Vec<T>, (r, out)| {
+        .for_each(|(r, out)| {
             if !grid.is_interior_line(r) {
                 return;
             }
-            let line = PullLine { grid: &grid, r };
-            // Population i of the line's cells, pulled from x - c_i: a run of `src`.
-            let source = |i: usize| {
-                let c = L::C[i];
-                let rs = (r as isize - grid.line_shift(c)) as usize;
-                let start = (((rs * L::Q + i) * stride + first) as isize - c[0] as isize) as usize;
-                &src[start..start + nx]
+            let line = Line {
+                grid: &grid,
+                src,
+                r,
+                row_stride,
+                interior_start,
             };
-            // Destination rows cut to the interior, so that the block bounds in the kernel are
-            // provably in range. (Fixed arrays rather than Vecs: no allocation per line.)
-            let mut rows: [&mut [S]; MAX_Q] = Default::default();
-            for (slot, row) in rows.iter_mut().zip(out.chunks_exact_mut(stride)) {
-                *slot = &mut row[first..first + nx];
-            }
-            let relax = |sources: &[&[T]; MAX_Q], rows: &mut [&mut [T]; MAX_Q]| match kernel {
+            match kernel {
                 Kernel::Scalar => {
-                    line.run::<L, T, T, C, F>((), sources, rows, 0, collision, force);
+                    line.run::<L, T, T, C, F>((), out, 0, collision, force);
                 }
                 Kernel::Simd => simd_or_scalar!(
                     level,
-                    simd => line.run_simd::<_, L, T, C, F>(simd, sources, rows, collision, force),
+                    simd => line.run_simd::<_, L, T, C, F>(simd, out, collision, force),
                     {
-                        line.run::<L, T, T, C, F>((), sources, rows, 0, collision, force);
+                        line.run::<L, T, T, C, F>((), out, 0, collision, force);
                     }
                 ),
-            };
-            let mut sources: [&[T]; MAX_Q] = [&[]; MAX_Q];
-            if S::EXACT {
-                for (i, s) in sources.iter_mut().enumerate().take(L::Q) {
-                    *s = S::as_compute(source(i))
-                        .expect("storage in compute precision holds the values themselves");
-                }
-                in_compute_precision::<L, T, S>(
-                    &mut rows,
-                    nx,
-                    |_| 0..nx,
-                    scratch,
-                    |rows| relax(&sources, rows),
-                );
-                return;
-            }
-            // Decoded sources first, then the destination's scratch.
-            scratch.resize(2 * L::Q * nx, T::zero());
-            let (pulled, relaxed) = scratch.split_at_mut(L::Q * nx);
-            for (i, (s, chunk)) in sources
-                .iter_mut()
-                .zip(pulled.chunks_exact_mut(nx))
-                .enumerate()
-                .take(L::Q)
-            {
-                S::decode_run(source(i), T::c(L::W[i]), chunk);
-                *s = chunk;
-            }
-            let mut values: [&mut [T]; MAX_Q] = Default::default();
-            for (v, chunk) in values.iter_mut().zip(relaxed.chunks_exact_mut(nx)) {
-                *v = chunk;
-            }
-            relax(&sources, &mut values);
-            for (i, (v, row)) in values
-                .iter_mut()
-                .zip(rows.iter_mut())
-                .enumerate()
-                .take(L::Q)
-            {
-                S::encode_run(v, T::c(L::W[i]), row);
             }
         });
 }
 
-/// One line of the pull: where it sits (its sources and destinations are passed in).
-struct PullLine<'a> {
+/// One line of the pull: the source buffer and where the line sits.
+struct Line<'a, S> {
     grid: &'a Grid,
+    src: &'a [S],
     r: usize,
+    row_stride: usize,
+    interior_start: usize,
 }
 
-impl PullLine<'_> {
+impl<S> Line<'_, S> {
     #[inline(always)]
-    fn run_simd<S, L, T, C, F>(
-        &self,
-        simd: S,
-        sources: &[&[T]; MAX_Q],
-        rows: &mut [&mut [T]; MAX_Q],
-        collision: &C,
-        force: &F,
-    ) where
-        S: fearless_simd::Simd,
-        T: Real,
+    fn run_simd<X, L, T, C, F>(&self, simd: X, out: &mut [S], collision: &C, force: &F)
+    where
+        X: fearless_simd::Simd,
         L: Lattice,
+        T: Real,
+        S: Stored<T>,
         C: Collision<L, T>,
         F: BodyForce<T>,
     {
-        let next = self.run::<L, T, T::Simd<S>, C, F>(simd, sources, rows, 0, collision, force);
-        self.run::<L, T, T, C, F>((), sources, rows, next, collision, force);
+        let next = self.run::<L, T, T::Simd<X>, C, F>(simd, out, 0, collision, force);
+        self.run::<L, T, T, C, F>((), out, next, collision, force);
     }
 
-    /// Updates cells `k0..` of the line in blocks of `V::LANES`, population i pulled from
-    /// `sources[i]` and written to `rows[i]` (each the line's `nx` cells); returns the first
-    /// cell not done.
+    /// Updates cells `k0..` of the line in blocks of `V::LANES`; returns the first cell not done.
     #[inline(always)]
     fn run<L, T, V, C, F>(
         &self,
         token: V::Token,
-        sources: &[&[T]; MAX_Q],
-        rows: &mut [&mut [T]; MAX_Q],
+        out: &mut [S],
         k0: usize,
         collision: &C,
         force: &F,
@@ -417,26 +306,41 @@ impl PullLine<'_> {
     where
         L: Lattice,
         T: Real,
+        S: Stored<T>,
         V: Lane<Scalar = T>,
         C: Collision<L, T>,
         F: BodyForce<T>,
     {
-        let nx = self.grid.nx();
+        let grid = self.grid;
+        let nx = grid.nx();
+        let stride = self.row_stride;
+        let first = self.interior_start;
+        let r = self.r as isize;
+        let sources: L::Pops<&[S]> = L::pops_from_fn(|i| {
+            let c = L::C[i];
+            let rs = (r - grid.line_shift(c)) as usize;
+            let start = (((rs * L::Q + i) * stride + first) as isize - c[0] as isize) as usize;
+            &self.src[start..start + nx]
+        });
+        let weights: L::Pops<T> = L::pops_from_fn(|i| T::c(L::W[i]));
         let (y, z) = if F::ACTIVE {
-            self.grid.line_coords(self.r)
+            grid.line_coords(self.r)
         } else {
             (0, 0)
         };
-        // Local copies whose lengths are checked once, so that the bounds checks leave the loop.
-        let sources: L::Pops<&[T]> = L::pops_from_fn(|i| &sources[i][..nx]);
-        let mut local: [&mut [T]; MAX_Q] = core::mem::take(rows);
-        assert!(local[..L::Q].iter().all(|row| row.len() == nx));
+        // Destination rows cut to the interior, so that the block bounds below are provably in
+        // range. (A fixed array rather than a Vec: no allocation per line.)
+        let mut rows: [&mut [S]; MAX_Q] = Default::default();
+        for (slot, row) in rows.iter_mut().zip(out.chunks_exact_mut(stride)) {
+            *slot = &mut row[first..first + nx];
+        }
+        assert!(rows[..L::Q].iter().all(|row| row.len() == nx));
         let mut k = k0;
         while k + V::LANES <= nx {
             let mut f = L::pops_from_fn(|_| V::splat(token, T::zero()));
             L::for_each_direction(
                 #[inline(always)]
-                |i| f[i] = V::load(token, &sources[i][k..k + V::LANES]),
+                |i| f[i] = S::load_lanes::<V>(token, &sources[i][k..k + V::LANES], weights[i]),
             );
             if F::ACTIVE {
                 let fv = force.lanes::<V>(token, k, y, z);
@@ -446,11 +350,10 @@ impl PullLine<'_> {
             }
             L::for_each_direction(
                 #[inline(always)]
-                |i| f[i].store(&mut local[i][k..k + V::LANES]),
+                |i| S::store_lanes(f[i], &mut rows[i][k..k + V::LANES], weights[i]),
             );
             k += V::LANES;
         }
-        *rows = local;
         k
     }
 }
@@ -466,31 +369,32 @@ struct InPlaceLine<'a> {
 
 impl InPlaceLine<'_> {
     #[inline(always)]
-    fn run_simd<S, L, C, F, T>(
+    fn run_simd<X, L, C, F, T, S>(
         &self,
-        simd: S,
-        rows: &mut [&mut [T]; MAX_Q],
+        simd: X,
+        rows: &mut [&mut [S]; MAX_Q],
         collision: &C,
         force: &F,
     ) where
-        S: fearless_simd::Simd,
+        X: fearless_simd::Simd,
         T: Real,
+        S: Stored<T>,
         L: Lattice,
         C: Collision<L, T>,
         F: BodyForce<T>,
     {
-        let next = self.run::<L, T, T::Simd<S>, C, F>(simd, rows, 0, collision, force);
-        self.run::<L, T, T, C, F>((), rows, next, collision, force);
+        let next = self.run::<L, T, S, T::Simd<X>, C, F>(simd, rows, 0, collision, force);
+        self.run::<L, T, S, T, C, F>((), rows, next, collision, force);
     }
 
     /// Updates cells `k0..` of the line in blocks of `V::LANES`; returns the first cell not done.
     ///
     /// f_i from slot i at x - shift c_i, f*_i to slot opp(i) at x + shift c_i.
     #[inline(always)]
-    fn run<L, T, V, C, F>(
+    fn run<L, T, S, V, C, F>(
         &self,
         token: V::Token,
-        handles: &mut [&mut [T]; MAX_Q],
+        handles: &mut [&mut [S]; MAX_Q],
         k0: usize,
         collision: &C,
         force: &F,
@@ -498,6 +402,7 @@ impl InPlaceLine<'_> {
     where
         L: Lattice,
         T: Real,
+        S: Stored<T>,
         V: Lane<Scalar = T>,
         C: Collision<L, T>,
         F: BodyForce<T>,
@@ -508,7 +413,8 @@ impl InPlaceLine<'_> {
         let shift = self.shift;
         let (behind, at, ahead) = (self.first - shift, self.first, self.first + shift);
         // A local copy of the row handles, so that their lengths stay known across the stores.
-        let mut local: [&mut [T]; MAX_Q] = core::mem::take(handles);
+        let mut local: [&mut [S]; MAX_Q] = core::mem::take(handles);
+        let weights: L::Pops<T> = L::pops_from_fn(|i| T::c(L::W[i]));
         let rows = &mut local;
         assert!(rows[..L::Q].iter().all(|row| row.len() >= ahead + nx));
         let offset = |c: i32, sign: i32| match c * sign {
@@ -528,7 +434,7 @@ impl InPlaceLine<'_> {
                 #[inline(always)]
                 |i| {
                     let from = offset(L::C[i][0], -1) + k;
-                    f[i] = V::load(token, &rows[i][from..from + V::LANES]);
+                    f[i] = S::load_lanes::<V>(token, &rows[i][from..from + V::LANES], weights[i]);
                 },
             );
             if F::ACTIVE {
@@ -541,7 +447,12 @@ impl InPlaceLine<'_> {
                 #[inline(always)]
                 |i| {
                     let to = offset(L::C[i][0], 1) + k;
-                    f[i].store(&mut rows[L::OPPOSITE[i]][to..to + V::LANES]);
+                    // Opposite directions share a weight.
+                    S::store_lanes(
+                        f[i],
+                        &mut rows[L::OPPOSITE[i]][to..to + V::LANES],
+                        weights[i],
+                    );
                 },
             );
             k += V::LANES;

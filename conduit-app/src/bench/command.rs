@@ -5,7 +5,7 @@ use std::path::Path;
 use anyhow::{Context, Result, bail};
 
 use super::{Bench, default_steps, report, scene_report};
-use crate::dispatch::{LatticeArg, PrecisionArg, dispatch, dispatch_2d};
+use crate::dispatch::{LatticeArg, PrecisionArg, StorageArg, dispatch, dispatch_2d};
 use crate::report::{Provenance, Report};
 use crate::run::Run;
 use crate::scene::Scene;
@@ -45,12 +45,17 @@ pub struct Args {
     /// interleaved in rounds; the grid, operator and precision (f64) come from the scene. The box
     /// holds a vortex flow: an operator whose cost depends on the flow (entropic) is compared on
     /// different flows.
-    #[arg(long, conflicts_with_all = ["n", "nx", "ny", "lattice", "tau", "operator", "precision", "magic", "entropic_threshold", "entropy_limit", "equilibrium", "kernel"])]
+    #[arg(long, conflicts_with_all = ["n", "nx", "ny", "lattice", "tau", "operator", "precision", "magic", "entropic_threshold", "entropy_limit", "equilibrium", "kernel", "storage"])]
     pub scene: Option<std::path::PathBuf>,
     /// With --scene: timed rounds, each a chunk of the kernel and one of the scene (at least 5,
     /// for a 90% interval of the median ratio).
     #[arg(long, default_value_t = DEFAULT_ROUNDS, requires = "scene", value_parser = count, allow_negative_numbers = true)]
     pub rounds: usize,
+    /// What the populations are kept in between steps [default: the --precision]: f32 under
+    /// f64 compute, f16 under f32 compute (IEEE half, scaled by 2^15: FP16S), each stored
+    /// shifted by the lattice weights and computed in the --precision.
+    #[arg(long, value_enum)]
+    pub storage: Option<StorageArg>,
     /// Operator options.
     #[command(flatten)]
     pub op: OperatorArgs,
@@ -117,6 +122,7 @@ fn bench_box(a: &Args) -> Result<Report> {
     } else {
         "--n"
     };
+    let storage = StorageArg::resolve(a.storage, a.op.precision)?;
     check_grid_memory_streaming(key, cells, a.lattice, a.op.precision, a.op.streaming)?;
     let cells =
         usize::try_from(cells).context("the box has more cells than this machine can address")?;
@@ -127,6 +133,7 @@ fn bench_box(a: &Args) -> Result<Report> {
         steps,
         kernel: a.op.kernel.into(),
         streaming: a.op.streaming.into(),
+        storage,
     };
     let run = dispatch(a.lattice, a.op.precision, sp, job)?;
     let mut report = report(&run, a.n, steps);

@@ -18,6 +18,13 @@ pub fn run<L: Lattice, T: Real, C: Collision<L, T>>(
     collision: C,
     mut world: World,
 ) -> Result<BenchRun> {
+    if bench.storage.name() != T::NAME {
+        anyhow::bail!(
+            "--storage = {}: under mpirun the populations are stored in the --precision ({}) only",
+            bench.storage.name(),
+            T::NAME
+        );
+    }
     let (rank, ranks) = (world.rank(), world.size());
     let slabs = Slabs::new(grid, ranks)?;
     let halo = SubdomainSides::new(&DomainSides::periodic(), &slabs, world)?;
@@ -50,6 +57,7 @@ pub fn run<L: Lattice, T: Real, C: Collision<L, T>>(
         wall_seconds: wall,
         mlups: grid.cells() as f64 * bench.steps as f64 / wall / 1e6,
         bytes_per_update: 2 * L::Q * std::mem::size_of::<T>(),
+        storage: T::NAME,
         stable,
         streaming: sim.streaming().name(),
         ranks,

@@ -76,6 +76,8 @@ pub struct Bench {
     pub kernel: Kernel,
     /// Two-lattice or in-place streaming.
     pub streaming: lbm_core::Streaming,
+    /// What the populations are stored in.
+    pub storage: crate::dispatch::StorageArg,
 }
 
 /// Raw outcome of a benchmark.
@@ -86,9 +88,11 @@ pub struct BenchRun {
     pub wall_seconds: f64,
     /// Million lattice-node updates per second.
     pub mlups: f64,
-    /// Bytes an update must move: read and write Q populations (the two-lattice scheme also
-    /// reads each written line first, write-allocate, which this leaves out).
+    /// Bytes an update must move: read and write Q stored populations (the two-lattice scheme
+    /// also reads each written line first, write-allocate, which this leaves out).
     pub bytes_per_update: usize,
+    /// What the populations were stored in.
+    pub storage: &'static str,
     /// Whether the final state is healthy.
     pub stable: bool,
     /// The streaming scheme that ran (`auto` decided).
@@ -114,23 +118,40 @@ impl Job for Bench {
         if let Some(world) = crate::ranks::world() {
             return decomposed::run(&self, grid, collision, world);
         }
-        let mut sim =
+        let sim =
             periodic_box::<L, T, C>(grid, collision, self.kernel)?.with_streaming(self.streaming);
+        let steps = self.steps;
+        self.storage.run(TimedSteps { sim, steps })
+    }
+}
+
+/// The timed part of a benchmark, for populations in any storage.
+struct TimedSteps<L: Lattice, T: Real, C> {
+    sim: Simulation<L, T, C>,
+    steps: u64,
+}
+
+impl<L: Lattice, T: Real, C: Collision<L, T>> lbm_core::StorageJob<T> for TimedSteps<L, T, C> {
+    type Output = BenchRun;
+
+    fn run<S: lbm_core::Stored<T>>(self) -> BenchRun {
+        let mut sim = self.sim.with_storage::<S>();
         sim.run(3.min(self.steps));
         let start = Instant::now();
         sim.run(self.steps);
         let wall = start.elapsed().as_secs_f64();
         let cells = sim.grid().cells();
-        Ok(BenchRun {
+        BenchRun {
             cells,
             wall_seconds: wall,
             mlups: cells as f64 * self.steps as f64 / wall / 1e6,
-            bytes_per_update: 2 * L::Q * std::mem::size_of::<T>(),
+            bytes_per_update: 2 * L::Q * std::mem::size_of::<S>(),
+            storage: S::STORAGE_NAME,
             stable: sim.health(lbm_core::health::DEFAULT_MACH_LIMIT).is_ok(),
             streaming: sim.streaming().name(),
             ranks: 1,
             exchange_seconds_per_step: None,
-        })
+        }
     }
 }
 
@@ -148,6 +169,7 @@ pub fn report(run: &BenchRun, n: usize, steps: u64) -> Report {
         "bytes_per_update": run.bytes_per_update,
         "effective_bandwidth_gb_s": gbs,
         "streaming_used": run.streaming,
+        "storage": run.storage,
         "ranks": run.ranks,
     });
     if let (Some(seconds), Some(details)) = (

@@ -77,8 +77,8 @@ pub struct Timed {
 /// Runs `steps` steps, checking health (over the fluid cells of `flags`, or every cell) every
 /// [`HEALTH_INTERVAL`] steps and at the end; stops at the first unhealthy state. Only stepping is
 /// timed.
-pub fn run_checked<L, T, C, F, H>(
-    sim: &mut Simulation<L, T, C, F, H>,
+pub fn run_checked<L, T, C, F, H, S>(
+    sim: &mut Simulation<L, T, C, F, H, S>,
     steps: u64,
     flags: Option<&lbm_core::CellFlags>,
 ) -> Timed
@@ -87,7 +87,8 @@ where
     T: Real,
     C: Collision<L, T>,
     F: BodyForce<T>,
-    H: HaloRule<L, T>,
+    H: HaloRule<L, T, S>,
+    S: lbm_core::Stored<T>,
 {
     let mut wall = 0.0;
     let mut done = 0;

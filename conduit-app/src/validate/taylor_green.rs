@@ -15,7 +15,9 @@ use super::{
     OperatorArgs, blank_report, check_grid_memory_streaming, check_n, entropic_json, failure_json,
     run_checked,
 };
-use crate::dispatch::{Job, LatticeArg, OperatorSpec, OperatorStats, PrecisionArg, dispatch};
+use crate::dispatch::{
+    Job, LatticeArg, OperatorSpec, OperatorStats, PrecisionArg, StorageArg, dispatch,
+};
 use crate::report::{Report, expect_second_order};
 
 /// Reference cited in the reports.
@@ -54,6 +56,24 @@ pub struct TaylorGreen {
     /// Run this many steps instead of one e-folding time of the velocity (which takes
     /// N^2 / (8 pi^2 nu) steps: millions close to tau = 1/2).
     pub steps: Option<u64>,
+    /// What the populations are stored in (at most the compute precision).
+    pub storage: StorageArg,
+}
+
+/// The analytical vortex at `(x, y)` and time `t` on an `n`-cell period: density and (u, v).
+fn analytic(n: usize, nu: f64, x: usize, y: usize, t: f64) -> (f64, [f64; 2]) {
+    let k = 2.0 * std::f64::consts::PI / n as f64;
+    let u0 = 0.04 * 32.0 / n as f64;
+    let (x, y) = (x as f64 * k, y as f64 * k);
+    let decay = (-2.0 * nu * k * k * t).exp();
+    let rho = 1.0 - 3.0 * u0 * u0 / 4.0 * ((2.0 * x).cos() + (2.0 * y).cos()) * decay * decay;
+    (
+        rho,
+        [
+            -u0 * x.cos() * y.sin() * decay,
+            u0 * x.sin() * y.cos() * decay,
+        ],
+    )
 }
 
 impl TaylorGreen {
@@ -79,30 +99,36 @@ impl Job for TaylorGreen {
         let n = self.n;
         let tau = collision.relaxation_time().f64();
         let nu = (tau - 0.5) / 3.0;
-        let k = 2.0 * std::f64::consts::PI / n as f64;
-        let u0 = 0.04 * 32.0 / n as f64;
         let grid = Grid::cube(L::D, n)?;
         let mut sim = Simulation::new(grid, collision)
             .with_kernel(self.kernel)
             .with_streaming(self.streaming);
-        let analytic = |x: usize, y: usize, t: f64| {
-            let (x, y) = (x as f64 * k, y as f64 * k);
-            let decay = (-2.0 * nu * k * k * t).exp();
-            let rho =
-                1.0 - 3.0 * u0 * u0 / 4.0 * ((2.0 * x).cos() + (2.0 * y).cos()) * decay * decay;
-            (
-                rho,
-                [
-                    -u0 * x.cos() * y.sin() * decay,
-                    u0 * x.sin() * y.cos() * decay,
-                ],
-            )
-        };
         sim.populations_mut().fill_equilibrium(|x, y, _| {
-            let (rho, [u, v]) = analytic(x, y, 0.0);
+            let (rho, [u, v]) = analytic(n, nu, x, y, 0.0);
             (T::c(rho), [T::c(u), T::c(v), T::zero()])
         });
-        let energy = |sim: &Simulation<L, T, C>| -> f64 {
+        let storage = self.storage;
+        storage.run(StoredVortex { tg: self, sim })?
+    }
+}
+
+/// The vortex run once its populations are set, for any storage.
+struct StoredVortex<L: Lattice, T: Real, C> {
+    tg: TaylorGreen,
+    sim: Simulation<L, T, C>,
+}
+
+impl<L: Lattice, T: Real, C: Collision<L, T> + OperatorStats> lbm_core::StorageJob<T>
+    for StoredVortex<L, T, C>
+{
+    type Output = Result<TgRun>;
+
+    fn run<S: lbm_core::Stored<T>>(self) -> Result<TgRun> {
+        let n = self.tg.n;
+        let mut sim = self.sim.with_storage::<S>();
+        let nu = (sim.collision().relaxation_time().f64() - 0.5) / 3.0;
+        let k = 2.0 * std::f64::consts::PI / n as f64;
+        let energy = |sim: &Simulation<L, T, C, lbm_core::NoForce, lbm_core::Periodic, S>| -> f64 {
             let g = *sim.grid();
             let mut e = 0.0;
             for z in 0..g.nz() {
@@ -118,6 +144,7 @@ impl Job for TaylorGreen {
         let e0 = energy(&sim);
         let _ = sim.collision().take_entropic_stats();
         let steps = self
+            .tg
             .steps
             .unwrap_or_else(|| (1.0 / (2.0 * nu * k * k)).round() as u64);
         let timed = run_checked(&mut sim, steps, None);
@@ -128,7 +155,7 @@ impl Job for TaylorGreen {
             for y in 0..g.ny() {
                 for x in 0..g.nx() {
                     let (_, u) = sim.macroscopic(x, y, z);
-                    let (_, ua) = analytic(x, y, t);
+                    let (_, ua) = analytic(n, nu, x, y, t);
                     let ua = [ua[0], ua[1], 0.0];
                     for a in 0..3 {
                         num += (u[a].f64() - ua[a]).powi(2);
@@ -238,6 +265,11 @@ pub struct Args {
     /// (the error against n on log-log axes, with the second-order slope) here.
     #[arg(long)]
     pub out: Option<std::path::PathBuf>,
+    /// What the populations are kept in between steps [default: the --precision]: f32 under
+    /// f64 compute, f16 under f32 compute (IEEE half, scaled by 2^15: FP16S), each stored
+    /// shifted by the lattice weights and computed in the --precision.
+    #[arg(long, value_enum)]
+    pub storage: Option<StorageArg>,
     /// Operator options.
     #[command(flatten)]
     pub op: OperatorArgs,
@@ -252,6 +284,7 @@ impl Default for Args {
             convergence: false,
             steps: None,
             out: None,
+            storage: None,
             op: OperatorArgs::default(),
         }
     }
@@ -303,6 +336,7 @@ fn write_convergence(dir: &std::path::Path, runs: &[TgRun], series: &str) -> Res
 /// `conduit validate taylor-green`.
 pub fn execute(a: &Args) -> Result<Report> {
     let sp = a.op.spec(a.tau, "--tau")?;
+    let storage = StorageArg::resolve(a.storage, a.op.precision)?;
     let ns: Vec<usize> = if a.convergence {
         CONVERGENCE_NS.to_vec()
     } else {
@@ -338,15 +372,17 @@ pub fn execute(a: &Args) -> Result<Report> {
             kernel: a.op.kernel.into(),
             streaming: a.op.streaming.into(),
             steps: a.steps,
+            storage,
         };
         runs.push(dispatch(a.lattice, a.op.precision, sp, job)?);
     }
     if let Some(dir) = &a.out {
         let series = format!(
-            "{}, {}, {}, tau = {}",
+            "{}, {}, {} stored as {}, tau = {}",
             a.lattice.name(),
             a.op.operator().name(),
             a.op.precision.name(),
+            storage.name(),
             a.tau
         );
         write_convergence(dir, &runs, &series)?;
@@ -360,6 +396,7 @@ pub fn execute(a: &Args) -> Result<Report> {
     }
     report.stamp(&a.op.provenance(a.lattice));
     report.details["tau"] = a.tau.into();
+    report.details["storage"] = storage.name().into();
     report.judge();
     Ok(report)
 }

@@ -63,6 +63,25 @@ fn bench_reports_mlups() {
     assert!(v["mlups"].as_f64().unwrap() > 0.0);
     // Not under mpirun: one rank, no exchange.
     assert_eq!(v["details"]["ranks"], 1);
+    assert_eq!(v["details"]["storage"], "f64");
+    assert_eq!(v["details"]["bytes_per_update"], 144);
+    // Stored in half precision: a quarter of the bytes.
+    let out = conduit(&[
+        "bench",
+        "--n",
+        "32",
+        "--steps",
+        "5",
+        "--storage",
+        "f16",
+        "--json",
+    ]);
+    assert!(out.status.success());
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    let v: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
+    assert_eq!(v["details"]["storage"], "f16");
+    assert_eq!(v["details"]["bytes_per_update"], 36);
+    assert_eq!(v["passed"], true);
     assert!(v["details"].get("exchange_seconds_per_step").is_none());
 }
 
@@ -118,6 +137,23 @@ fn bad_input_exits_nonzero_with_a_clear_message() {
         "cannot be used with",
     );
     rejects(&["bench", "--rounds", "7"], "--scene");
+    rejects(
+        &["bench", "--precision", "f32", "--storage", "f64"],
+        "--storage = f64 is out of range for --precision f32",
+    );
+    rejects(
+        &[
+            "validate",
+            "taylor-green",
+            "--precision",
+            "f32",
+            "--storage",
+            "f64",
+        ],
+        "allowed: f32, f16",
+    );
+    rejects(&["bench", "--storage", "f8"], "--storage");
+    rejects(&["bench", "--storage", "f16"], "f16 with --precision f32");
     rejects(&["bench", "--scene", &scene, "--rounds", "3"], "at least 5");
     rejects(
         &["bench", "--scene", &scene, "--steps", "0"],

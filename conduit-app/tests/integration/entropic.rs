@@ -1,7 +1,7 @@
 //! Entropic operator through the `conduit validate` cases: identical to BGK where no node passes
 //! the threshold, second order on a smooth flow otherwise, and stable where BGK diverges.
 
-use conduit_app::dispatch::{LatticeArg, OperatorArg, OperatorSpec, PrecisionArg};
+use conduit_app::dispatch::{LatticeArg, OperatorArg, OperatorSpec, PrecisionArg, StorageArg};
 use conduit_app::report::observed_order;
 use conduit_app::validate::cavity::Cavity;
 use conduit_app::validate::shear_layer::ShearLayer;
@@ -21,6 +21,7 @@ fn taylor_green(spec: OperatorSpec, n: usize) -> conduit_app::validate::taylor_g
         kernel: Kernel::Simd,
         streaming: Default::default(),
         steps: None,
+        storage: StorageArg::F64,
     };
     (job)
         .run_with(LatticeArg::D2q9, PrecisionArg::F64, spec)

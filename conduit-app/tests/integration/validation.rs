@@ -3,7 +3,7 @@
 use crate::common;
 
 use common::spec;
-use conduit_app::dispatch::{LatticeArg, OperatorArg, PrecisionArg};
+use conduit_app::dispatch::{LatticeArg, OperatorArg, PrecisionArg, StorageArg};
 use conduit_app::report::observed_order;
 use conduit_app::validate::poiseuille::{self, Drive, Poiseuille};
 use conduit_app::validate::taylor_green::{CONVERGENCE_NS, TaylorGreen};
@@ -23,6 +23,7 @@ fn taylor_green_is_second_order_for_bgk_and_trt() {
                     kernel: Kernel::Simd,
                     streaming: Default::default(),
                     steps: None,
+                    storage: StorageArg::F64,
                 };
                 (job)
                     .run_with(LatticeArg::D2q9, PrecisionArg::F64, spec(op, 0.8))
@@ -44,6 +45,36 @@ fn taylor_green_is_second_order_for_bgk_and_trt() {
     }
 }
 
+/// Storage precision costs what it rounds: the Taylor-Green vortex at N = 32 (BGK, tau 0.8)
+/// keeps its error against the analytical solution (refdata 4.848e-3) when its populations are
+/// stored in f32 under f64 compute (to 1e-4 of the f64 error; measured 3.4e-6) and in IEEE half
+/// precision shifted by their weights under f32 compute (to 5%; measured 0.4%).
+#[test]
+fn taylor_green_keeps_its_error_in_reduced_storage() {
+    let run = |precision, storage| {
+        let job = TaylorGreen {
+            n: 32,
+            kernel: Kernel::Simd,
+            streaming: Default::default(),
+            steps: None,
+            storage,
+        };
+        job.run_with(LatticeArg::D2q9, precision, spec(OperatorArg::Bgk, 0.8))
+            .unwrap()
+            .l2_velocity
+    };
+    let reference = 4.848e-3;
+    let exact = run(PrecisionArg::F64, StorageArg::F64);
+    assert!((exact / reference - 1.0).abs() < 0.01, "f64: {exact}");
+    let single = run(PrecisionArg::F64, StorageArg::F32);
+    assert!(
+        (single / exact - 1.0).abs() < 1e-4,
+        "f32 storage: {single} vs {exact}"
+    );
+    let half = run(PrecisionArg::F32, StorageArg::F16);
+    assert!((half / reference - 1.0).abs() < 0.05, "f16 storage: {half}");
+}
+
 /// D3Q19 (and D3Q27) carry the plane vortex at the analytical decay rate 2 nu k^2, within 2% at N = 32.
 #[test]
 fn three_d_lattices_decay_at_the_analytical_rate() {
@@ -53,6 +84,7 @@ fn three_d_lattices_decay_at_the_analytical_rate() {
             kernel: Kernel::Simd,
             streaming: Default::default(),
             steps: None,
+            storage: StorageArg::F64,
         };
         let run = (job)
             .run_with(lattice, PrecisionArg::F64, spec(OperatorArg::Bgk, 0.8))
