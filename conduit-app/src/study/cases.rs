@@ -5,7 +5,7 @@
 use anyhow::{Context, Result, bail};
 
 use super::Row;
-use crate::dispatch::{OperatorArg, PrecisionArg};
+use crate::dispatch::{OperatorArg, PrecisionArg, StorageArg};
 use crate::report::Report;
 use crate::validate::{OperatorArgs, cavity, cylinder, poiseuille, taylor_green};
 
@@ -59,6 +59,8 @@ pub struct Sweep {
     pub operators: Vec<OperatorArg>,
     /// Precisions.
     pub precisions: Vec<PrecisionArg>,
+    /// Storage precisions run beside each precision's own, where it allows them.
+    pub storages: Vec<StorageArg>,
     /// Relaxation time (taylor-green, poiseuille).
     pub tau: Option<f64>,
     /// Reynolds number (cavity).
@@ -95,12 +97,19 @@ pub fn defaults(case: StudyCase, quick: bool) -> (Vec<usize>, Vec<OperatorArg>, 
 
 /// Runs one combination through the case's own command code, as `conduit validate` would with
 /// these options.
-fn run_case(s: &Sweep, n: usize, operator: OperatorArg, precision: PrecisionArg) -> Result<Report> {
+fn run_case(
+    s: &Sweep,
+    n: usize,
+    operator: OperatorArg,
+    precision: PrecisionArg,
+    storage: Option<StorageArg>,
+) -> Result<Report> {
     let op = OperatorArgs::with(operator, precision);
     match s.case {
         StudyCase::TaylorGreen => taylor_green::execute(&taylor_green::Args {
             n,
             tau: s.tau.unwrap_or(STUDY_TAU),
+            storage,
             op,
             ..Default::default()
         }),
@@ -163,13 +172,36 @@ fn error_of(case: StudyCase, report: &Report) -> Result<(String, f64)> {
 /// Runs every combination of `sweep`, printing one progress line per run on stderr.
 pub fn run(sweep: &Sweep) -> Result<Vec<Row>> {
     let mut rows = Vec::new();
+    if sweep.case != StudyCase::TaylorGreen && !sweep.storages.is_empty() {
+        bail!(
+            "--storage: study {} stores its populations in the precision they are computed in (a storage list runs with taylor-green)",
+            sweep.case.name()
+        );
+    }
     for &operator in &sweep.operators {
         for &precision in &sweep.precisions {
-            for &n in &sweep.ns {
+            // The precision's own storage, then each listed one it allows.
+            let mut storages = vec![None];
+            storages.extend(
+                sweep
+                    .storages
+                    .iter()
+                    .filter(|&&st| {
+                        StorageArg::resolve(Some(st), precision).is_ok()
+                            && st.name() != precision.name()
+                    })
+                    .map(|&st| Some(st)),
+            );
+            for (&n, storage) in sweep
+                .ns
+                .iter()
+                .flat_map(|n| storages.iter().map(move |st| (n, *st)))
+            {
                 let (op, p) = (operator.name(), precision.name());
-                let report = run_case(sweep, n, operator, precision).with_context(|| {
+                let stored = storage.map_or(p, StorageArg::name);
+                let report = run_case(sweep, n, operator, precision, storage).with_context(|| {
                     format!(
-                        "study {}: validate {} --n {n} --operator {op} --precision {p}",
+                        "study {}: validate {} --n {n} --operator {op} --precision {p} --storage {stored}",
                         sweep.case.name(),
                         sweep.case.name()
                     )
@@ -177,7 +209,7 @@ pub fn run(sweep: &Sweep) -> Result<Vec<Row>> {
                 let (metric, error) = error_of(sweep.case, &report)?;
                 let error = if report.stable { error } else { f64::NAN };
                 crate::io::err(&format!(
-                    "{}: {op} {p} n = {n}: {:.3} s, {metric} = {error:.3e}{}\n",
+                    "{}: {op} {p} (stored {stored}) n = {n}: {:.3} s, {metric} = {error:.3e}{}\n",
                     sweep.case.name(),
                     report.wall_seconds,
                     if report.stable { "" } else { " (diverged)" }
@@ -187,6 +219,7 @@ pub fn run(sweep: &Sweep) -> Result<Vec<Row>> {
                     lattice: report.lattice.clone(),
                     operator: op.into(),
                     precision: p.into(),
+                    storage: stored.into(),
                     n,
                     steps: report.steps,
                     wall_seconds: report.wall_seconds,

@@ -453,6 +453,7 @@ pub fn run(base: &Scene, ns: &[usize], operator: Option<OperatorArg>) -> Result<
             lattice: "d2q9".into(),
             operator: run.scene().lattice.operator.name().into(),
             precision: "f64".into(),
+            storage: "f64".into(),
             n: *n,
             steps: o.steps,
             wall_seconds: o.wall_seconds,

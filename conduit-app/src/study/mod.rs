@@ -20,7 +20,7 @@ use std::path::Path;
 use anyhow::{Context, Result};
 use serde::Serialize;
 
-use crate::dispatch::{OperatorArg, PrecisionArg};
+use crate::dispatch::{OperatorArg, PrecisionArg, StorageArg};
 use crate::report::{Provenance, Report, observed_order};
 use crate::scene::Scene;
 use cases::{StudyCase, Sweep};
@@ -42,6 +42,10 @@ pub struct StudyArgs {
     /// Precisions, comma separated (default: f32,f64 where the case runs both).
     #[arg(long, value_delimiter = ',', value_enum)]
     pub precision: Vec<PrecisionArg>,
+    /// Storage precisions, comma separated (taylor-green): beside each precision's own series,
+    /// one stored in each of these that it allows (f32 under f64, f16 under f32).
+    #[arg(long, value_delimiter = ',', value_enum)]
+    pub storage: Vec<StorageArg>,
     /// Output folder for study.csv and study.png (effects: effects.csv); default study-CASE.
     #[arg(long)]
     pub out: Option<std::path::PathBuf>,
@@ -87,6 +91,8 @@ pub struct Row {
     pub operator: String,
     /// Precision.
     pub precision: String,
+    /// What the populations were stored in (the precision itself unless a study asked for less).
+    pub storage: String,
     /// Resolution (the case's characteristic cells).
     pub n: usize,
     /// Steps run.
@@ -104,9 +110,23 @@ pub struct Row {
 }
 
 impl Row {
-    /// Operator and precision, the series this row belongs to.
+    /// Operator and precision (and storage, where less than the precision), the series this
+    /// row belongs to.
     pub fn series(&self) -> String {
-        format!("{}/{}", self.operator, self.precision)
+        if self.storage == self.precision {
+            format!("{}/{}", self.operator, self.precision)
+        } else {
+            format!("{}/{}/{}", self.operator, self.precision, self.storage)
+        }
+    }
+
+    /// The precision column of the tables: the precision, and its storage where less.
+    pub fn precision_label(&self) -> String {
+        if self.storage == self.precision {
+            self.precision.clone()
+        } else {
+            format!("{} ({} storage)", self.precision, self.storage)
+        }
     }
 
     /// Whether the row has a usable error (healthy run, finite error).
@@ -117,6 +137,11 @@ impl Row {
 
 /// Header of `study.csv`.
 pub const CSV_HEADER: &str =
+    "case,lattice,operator,precision,n,steps,wall_seconds,mlups,error_metric,error,stable,storage";
+
+/// Header of a `study.csv` written before the storage column (read back with the storage
+/// equal to the precision).
+pub const CSV_HEADER_BEFORE_STORAGE: &str =
     "case,lattice,operator,precision,n,steps,wall_seconds,mlups,error_metric,error,stable";
 
 /// Writes `rows` as CSV.
@@ -126,7 +151,7 @@ pub fn write_csv(path: &Path, rows: &[Row]) -> Result<()> {
     for r in rows {
         writeln!(
             text,
-            "{},{},{},{},{},{},{:.6},{:.3},{},{:.6e},{}",
+            "{},{},{},{},{},{},{:.6},{:.3},{},{:.6e},{},{}",
             r.case,
             r.lattice,
             r.operator,
@@ -137,7 +162,8 @@ pub fn write_csv(path: &Path, rows: &[Row]) -> Result<()> {
             r.mlups,
             r.error_metric,
             r.error,
-            r.stable
+            r.stable,
+            r.storage
         )
         .expect("writing to a String");
     }
@@ -177,7 +203,9 @@ pub fn fit_series(rows: &[Row]) -> Vec<SeriesFit> {
             let mut floor = None;
             // Only single precision is searched for a round-off floor; an f64 series that stops
             // converging (a case's modelling error, or exactness to round-off) is fitted as it is.
-            let single = pts.first().is_some_and(|r| r.precision == "f32");
+            let single = pts
+                .first()
+                .is_some_and(|r| r.precision == "f32" || r.storage != r.precision);
             for k in 1..pts.len() {
                 if single && pts[k].error > 0.5 * pts[k - 1].error {
                     floor = Some(pts[k - 1]);
@@ -239,7 +267,13 @@ pub fn markdown(title: &str, rows: &[Row], fits: &[SeriesFit]) -> String {
         };
         s.push_str(&format!(
             "| {} | {} | {} | {} | {:.4} | {:.1} | {} |\n",
-            r.operator, r.precision, r.n, r.steps, r.wall_seconds, r.mlups, err
+            r.operator,
+            r.precision_label(),
+            r.n,
+            r.steps,
+            r.wall_seconds,
+            r.mlups,
+            err
         ));
     }
     if !fits.is_empty() {
@@ -331,7 +365,15 @@ pub(crate) fn field<T: std::str::FromStr>(
 
 /// The rows of a `study.csv` written by [`write_csv`]; errors name the file and line.
 pub fn read_csv(path: &Path) -> Result<Vec<Row>> {
-    read_rows(path, CSV_HEADER, 11..=11)?
+    let before_storage = std::fs::read_to_string(path)
+        .map(|t| t.lines().next().map(str::trim) == Some(CSV_HEADER_BEFORE_STORAGE))
+        .unwrap_or(false);
+    let (header, fields) = if before_storage {
+        (CSV_HEADER_BEFORE_STORAGE, 11..=11)
+    } else {
+        (CSV_HEADER, 12..=12)
+    };
+    read_rows(path, header, fields)?
         .into_iter()
         .map(|(line, f)| {
             let get = |k: usize, column: &str| field::<f64>(path, line, &f, k, column);
@@ -340,6 +382,7 @@ pub fn read_csv(path: &Path) -> Result<Vec<Row>> {
                 lattice: f[1].clone(),
                 operator: f[2].clone(),
                 precision: f[3].clone(),
+                storage: f.get(11).unwrap_or(&f[3]).clone(),
                 n: field(path, line, &f, 4, "n")?,
                 steps: field(path, line, &f, 5, "steps")?,
                 wall_seconds: get(6, "wall_seconds")?,
@@ -453,6 +496,11 @@ pub fn execute(a: &StudyArgs, json: bool) -> Result<Report> {
             if a.precision.contains(&PrecisionArg::F32) {
                 anyhow::bail!("--precision f32: the conduit app runs in f64 only");
             }
+            if !a.storage.is_empty() {
+                anyhow::bail!(
+                    "--storage: the conduit app stores its populations in f64 (a storage list runs with taylor-green)"
+                );
+            }
             let mut base = scene_of(a)?;
             if a.quick {
                 base.run.duration = base.run.duration.min(0.1);
@@ -491,6 +539,7 @@ pub fn execute(a: &StudyArgs, json: bool) -> Result<Report> {
                 } else {
                     a.precision.clone()
                 },
+                storages: a.storage.clone(),
                 tau: a.tau,
                 re: a.re.first().copied(),
                 quick: a.quick,
@@ -602,9 +651,9 @@ fn reference(case: StudyCase) -> &'static str {
 
 fn stability_report(a: &StudyArgs, out: &Path, json: bool) -> Result<Report> {
     use stability::StabilityCase;
-    if !a.precision.is_empty() || a.tau.is_some() || a.scene.is_some() {
+    if !a.precision.is_empty() || !a.storage.is_empty() || a.tau.is_some() || a.scene.is_some() {
         anyhow::bail!(
-            "study stability takes no --precision, --tau or --scene: it runs f64, sweeping --re (or --tau-excess for taylor-green)"
+            "study stability takes no --precision, --storage, --tau or --scene: it runs f64, sweeping --re (or --tau-excess for taylor-green)"
         );
     }
     let case = a.stability_case.unwrap_or(StabilityCase::Cavity);
@@ -680,9 +729,10 @@ fn stability_report(a: &StudyArgs, out: &Path, json: bool) -> Result<Report> {
 }
 
 fn effects_report(a: &StudyArgs, out: &Path, json: bool) -> Result<Report> {
-    if !a.n.is_empty() || !a.operator.is_empty() || !a.precision.is_empty() {
+    if !a.n.is_empty() || !a.operator.is_empty() || !a.precision.is_empty() || !a.storage.is_empty()
+    {
         anyhow::bail!(
-            "study effects takes no --n, --operator or --precision: it runs the scene as given with each effect switched off"
+            "study effects takes no --n, --operator, --precision or --storage: it runs the scene as given with each effect switched off"
         );
     }
     let base = scene_of(a)?;
@@ -746,6 +796,7 @@ mod tests {
             lattice: "d2q9".into(),
             operator: op.into(),
             precision: p.into(),
+            storage: p.into(),
             n,
             steps: 1,
             wall_seconds: wall,
@@ -777,6 +828,21 @@ mod tests {
         std::fs::write(&path, text.replacen(",16,", ",sixteen,", 1)).unwrap();
         let e = read_csv(&path).unwrap_err().to_string();
         assert!(e.contains("line 2") && e.contains("column n"), "{e}");
+        // A row stored in less precision keeps its storage and series.
+        let mut stored = row("bgk", "f32", 16, 1.0, 0.5);
+        stored.storage = "f16".into();
+        write_csv(&path, std::slice::from_ref(&stored)).unwrap();
+        let back = read_csv(&path).unwrap();
+        assert_eq!(back, vec![stored]);
+        assert_eq!(back[0].series(), "bgk/f32/f16");
+        assert_eq!(back[0].precision_label(), "f32 (f16 storage)");
+        // A study.csv written before the storage column (docs/study) reads as stored in its
+        // precision.
+        let old =
+            format!("{CSV_HEADER_BEFORE_STORAGE}\nt,d2q9,bgk,f64,16,1,1.5,1.0,e,1.25e-2,true\n");
+        std::fs::write(&path, old).unwrap();
+        let back = read_csv(&path).unwrap();
+        assert_eq!(back, vec![row("bgk", "f64", 16, 1.5, 0.0125)]);
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
