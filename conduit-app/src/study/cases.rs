@@ -122,6 +122,7 @@ fn run_case(
         StudyCase::Cavity => cavity::execute(&cavity::Args {
             n,
             re: s.re.unwrap_or(cavity::DEFAULT_RE),
+            storage,
             op,
             ..Default::default()
         }),
@@ -172,9 +173,10 @@ fn error_of(case: StudyCase, report: &Report) -> Result<(String, f64)> {
 /// Runs every combination of `sweep`, printing one progress line per run on stderr.
 pub fn run(sweep: &Sweep) -> Result<Vec<Row>> {
     let mut rows = Vec::new();
-    if sweep.case != StudyCase::TaylorGreen && !sweep.storages.is_empty() {
+    let stores = matches!(sweep.case, StudyCase::TaylorGreen | StudyCase::Cavity);
+    if !stores && !sweep.storages.is_empty() {
         bail!(
-            "--storage: study {} stores its populations in the precision they are computed in (a storage list runs with taylor-green)",
+            "--storage: study {} stores its populations in the precision they are computed in (a storage list runs with taylor-green and cavity)",
             sweep.case.name()
         );
     }

@@ -42,7 +42,7 @@ pub struct StudyArgs {
     /// Precisions, comma separated (default: f32,f64 where the case runs both).
     #[arg(long, value_delimiter = ',', value_enum)]
     pub precision: Vec<PrecisionArg>,
-    /// Storage precisions, comma separated (taylor-green): beside each precision's own series,
+    /// Storage precisions, comma separated (taylor-green, cavity): beside each precision's own series,
     /// one stored in each of these that it allows (f32 under f64, f16 under f32).
     #[arg(long, value_delimiter = ',', value_enum)]
     pub storage: Vec<StorageArg>,
@@ -498,7 +498,7 @@ pub fn execute(a: &StudyArgs, json: bool) -> Result<Report> {
             }
             if !a.storage.is_empty() {
                 anyhow::bail!(
-                    "--storage: the conduit app stores its populations in f64 (a storage list runs with taylor-green)"
+                    "--storage: the conduit app stores its populations in f64 (a storage list runs with taylor-green and cavity)"
                 );
             }
             let mut base = scene_of(a)?;

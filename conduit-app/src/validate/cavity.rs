@@ -14,7 +14,9 @@ use lbm_core::{Collision, Grid, Kernel, Lattice, Real, Simulation};
 use serde_json::json;
 
 use super::{OperatorArgs, blank_report, check_grid_memory_streaming, check_n, run_to_steady};
-use crate::dispatch::{Job, LatticeArg, OperatorSpec, OperatorStats, PrecisionArg, dispatch_2d};
+use crate::dispatch::{
+    Job, LatticeArg, OperatorSpec, OperatorStats, PrecisionArg, StorageArg, dispatch_2d,
+};
 use crate::report::Report;
 
 /// Reference cited in the report.
@@ -160,6 +162,8 @@ pub struct Cavity {
     pub steps: Option<u64>,
     /// Give up on a steady state after this many steps (default: a few hundred lid passages).
     pub max_steps: Option<u64>,
+    /// What the populations are stored in (at most the compute precision).
+    pub storage: StorageArg,
 }
 
 /// The relaxation time giving Reynolds number `re` on an `n` cavity with the lid at [`U_LID`].
@@ -236,13 +240,34 @@ impl Job for Cavity {
         let u_lid = self.u_lid;
         let sides =
             DomainSides::closed_box().with_wall(Face::YMax, [T::c(u_lid), T::zero(), T::zero()]);
-        let mut sim = Simulation::new(Grid::new_2d(n, n)?, collision)
+        let sim = Simulation::new(Grid::new_2d(n, n)?, collision)
             .with_halo(sides)
             .with_kernel(self.kernel)
             .with_streaming(self.streaming);
+        let storage = self.storage;
+        storage.run(StoredCavity { cavity: self, sim })?
+    }
+}
+
+/// The cavity run once its sides are set, for any storage.
+struct StoredCavity<L: Lattice, T: Real, C> {
+    cavity: Cavity,
+    sim: Simulation<L, T, C, lbm_core::NoForce, DomainSides<T>>,
+}
+
+impl<L: Lattice, T: Real, C: Collision<L, T> + OperatorStats> lbm_core::StorageJob<T>
+    for StoredCavity<L, T, C>
+{
+    type Output = Result<Report>;
+
+    fn run<S: lbm_core::Stored<T>>(self) -> Result<Report> {
+        let this = self.cavity;
+        let mut sim = self.sim.with_storage::<S>();
+        let n = this.n;
+        let u_lid = this.u_lid;
         let mid = n / 2;
         // Centrelines through node column/row `mid` (exactly x = 0.5 when n is odd).
-        let probe = |sim: &Simulation<L, T, C, lbm_core::NoForce, DomainSides<T>>| -> Vec<f64> {
+        let probe = |sim: &Simulation<L, T, C, lbm_core::NoForce, DomainSides<T>, S>| -> Vec<f64> {
             let mut v: Vec<f64> = (0..n)
                 .map(|y| sim.macroscopic(mid, y, 0).1[0].f64())
                 .collect();
@@ -254,7 +279,7 @@ impl Job for Cavity {
         let max_steps =
             ((2000.0 * n as f64 / u_lid) as u64).max((20.0 * (n * n) as f64 / nu) as u64);
         let mut drift: Option<f64> = None;
-        let steady = match self.steps {
+        let steady = match this.steps {
             // A fixed-length run (e.g. lbmpy's entropic cavity test): the residual is that of
             // the last 500 steps, and the flow need not be steady.
             Some(steps) => {
@@ -276,7 +301,7 @@ impl Job for Cavity {
                 }
             }
             None => {
-                let cap = self.max_steps.unwrap_or(max_steps.min(3_000_000));
+                let cap = this.max_steps.unwrap_or(max_steps.min(3_000_000));
                 let window = drift_window(n, u_lid);
                 let mut total = super::Steady {
                     steps: 0,
@@ -308,7 +333,7 @@ impl Job for Cavity {
             }
         };
         let steady_reached = steady.failure.is_none()
-            && self.steps.is_none()
+            && this.steps.is_none()
             && (steady.residual < STEADY_TOLERANCE || drift.is_some_and(|d| d < DRIFT_TOLERANCE));
         let u: Vec<f64> = steady.probe[..n].iter().map(|v| v / u_lid).collect();
         let v: Vec<f64> = steady.probe[n..].iter().map(|v| v / u_lid).collect();
@@ -320,19 +345,19 @@ impl Job for Cavity {
         report
             .error
             .insert("steady_residual".into(), steady.residual);
-        let re_int = self.re.round() as u32;
+        let re_int = this.re.round() as u32;
         let mut details = json!({
-            "re": self.re, "u_lid": u_lid, "tau": sim.collision().relaxation_time().f64(),
+            "re": this.re, "u_lid": u_lid, "tau": sim.collision().relaxation_time().f64(),
             "steady_tolerance": STEADY_TOLERANCE, "steady_interval": 500,
             "drift_tolerance": DRIFT_TOLERANCE, "drift_window": drift_window(n, u_lid),
-            "drift": drift, "steady": steady_reached, "max_steps": self.max_steps, "health_failure": steady.failure,
-            "fixed_steps": self.steps,
+            "drift": drift, "steady": steady_reached, "max_steps": this.max_steps, "health_failure": steady.failure,
+            "fixed_steps": this.steps,
         });
         if let Some(stats) = super::entropic_json(sim.collision(), steady.steps, (n * n) as u64) {
             details["entropic"] = stats;
         }
-        if (self.re - re_int as f64).abs() < 1e-9
-            && self.steps.is_none()
+        if (this.re - re_int as f64).abs() < 1e-9
+            && this.steps.is_none()
             && let (Some(gu), Some(gv)) = (ghia_table(GHIA_U, re_int), ghia_table(GHIA_V, re_int))
         {
             let largest = |table: Table, entries: &[(f64, f64)], nodes: &[f64], high: f64| {
@@ -378,14 +403,14 @@ impl Job for Cavity {
             report.tolerance.insert("steady_ratio_max".into(), 1.0);
             details["ghia_points"] = gu.len().into();
         } else {
-            details["note"] = if self.steps.is_some() {
+            details["note"] = if this.steps.is_some() {
                 "fixed-length run: stability only, no reference comparison".into()
             } else {
                 "Ghia tabulates Re 100, 400, 1000, 3200, 5000, 7500 and 10000 only: no reference comparison".into()
             };
         }
         report.details = details;
-        if let Some(dir) = &self.out {
+        if let Some(dir) = &this.out {
             std::fs::create_dir_all(dir)
                 .with_context(|| format!("cannot create {}", dir.display()))?;
             let mut cu = String::from("y,u\n");
@@ -402,7 +427,7 @@ impl Job for Cavity {
             };
             write("u_vertical_centerline.csv", &cu)?;
             write("v_horizontal_centerline.csv", &cv)?;
-            self.draw_centrelines(&dir.join("centrelines.png"), &u, &v, report.stable)?;
+            this.draw_centrelines(&dir.join("centrelines.png"), &u, &v, report.stable)?;
         }
         Ok(report)
     }
@@ -482,6 +507,11 @@ pub struct Args {
     /// steady_residual); default 2000 lid passages or 20 viscous times, at most 3,000,000.
     #[arg(long, value_parser = super::steps, conflicts_with = "steps", allow_negative_numbers = true)]
     pub max_steps: Option<u64>,
+    /// What the populations are kept in between steps [default: the --precision]: f32 under
+    /// f64 compute, f16 under f32 compute (IEEE half, scaled by 2^15: FP16S), each stored
+    /// shifted by the lattice weights and computed in the --precision.
+    #[arg(long, value_enum)]
+    pub storage: Option<StorageArg>,
     /// Operator options.
     #[command(flatten)]
     pub op: OperatorArgs,
@@ -498,6 +528,7 @@ impl Default for Args {
             omega: None,
             steps: None,
             max_steps: None,
+            storage: None,
             op: OperatorArgs::default(),
         }
     }
@@ -506,6 +537,7 @@ impl Default for Args {
 /// `conduit validate cavity`.
 pub fn execute(a: &Args) -> Result<Report> {
     check_n("--n", a.n, 9, "cells per side")?;
+    let storage = StorageArg::resolve(a.storage, a.op.precision)?;
     check_grid_memory_streaming(
         "--n",
         (a.n as u128) * (a.n as u128),
@@ -555,6 +587,10 @@ pub fn execute(a: &Args) -> Result<Report> {
         u_lid: a.lid,
         steps: a.steps,
         max_steps: a.max_steps,
+        storage,
     };
-    a.op.finish(dispatch_2d(a.op.precision, sp, job)?, LatticeArg::D2q9)
+    let mut report =
+        a.op.finish(dispatch_2d(a.op.precision, sp, job)?, LatticeArg::D2q9)?;
+    report.details["storage"] = storage.name().into();
+    Ok(report)
 }

@@ -165,9 +165,9 @@ pub struct Steady {
 
 /// Runs until the relative L2 change of `probe` over `interval` steps falls below `tolerance`
 /// (or `max_steps`), checking health every [`HEALTH_INTERVAL`] steps over the cells `fluid` holds.
-pub fn run_to_steady<L, T, C, F, H>(
-    sim: &mut Simulation<L, T, C, F, H>,
-    probe: impl Fn(&Simulation<L, T, C, F, H>) -> Vec<f64>,
+pub fn run_to_steady<L, T, C, F, H, S>(
+    sim: &mut Simulation<L, T, C, F, H, S>,
+    probe: impl Fn(&Simulation<L, T, C, F, H, S>) -> Vec<f64>,
     interval: u64,
     tolerance: f64,
     max_steps: u64,
@@ -178,7 +178,8 @@ where
     T: Real,
     C: Collision<L, T>,
     F: BodyForce<T>,
-    H: HaloRule<L, T>,
+    H: HaloRule<L, T, S>,
+    S: lbm_core::Stored<T>,
 {
     let (mut steps, mut wall, mut residual) = (0u64, 0.0, f64::INFINITY);
     let mut previous = probe(sim);

@@ -2,7 +2,7 @@
 
 #![allow(dead_code)]
 
-use conduit_app::dispatch::{OperatorArg, OperatorSpec, PrecisionArg};
+use conduit_app::dispatch::{OperatorArg, OperatorSpec, PrecisionArg, StorageArg};
 use conduit_app::report::Report;
 use conduit_app::validate::cavity::{self, Cavity};
 use lbm_core::Kernel;
@@ -23,6 +23,7 @@ pub fn cavity_report(re: f64) -> Report {
         u_lid: cavity::U_LID,
         steps: None,
         max_steps: None,
+        storage: StorageArg::F64,
     })
     .run_with(
         PrecisionArg::F64,

@@ -92,6 +92,7 @@ fn lbmpy_cavity(op: OperatorArg) -> conduit_app::report::Report {
         u_lid: 0.05,
         steps: Some(1000),
         max_steps: None,
+        storage: StorageArg::F64,
     };
     (job)
         .run_with(PrecisionArg::F64, OperatorSpec::new(op, 1.0 / 1.9999))

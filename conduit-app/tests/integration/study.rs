@@ -260,8 +260,8 @@ fn study_rejects_options_a_case_cannot_take() {
             "--re takes one value",
         ),
         (
-            vec!["study", "cavity", "--storage", "f32"],
-            "a storage list runs with taylor-green",
+            vec!["study", "poiseuille", "--storage", "f32"],
+            "a storage list runs with taylor-green and cavity",
         ),
         (
             vec![
