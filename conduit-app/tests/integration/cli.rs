@@ -72,6 +72,8 @@ fn bench_reports_mlups() {
         "32",
         "--steps",
         "5",
+        "--precision",
+        "f32",
         "--storage",
         "f16",
         "--json",
