@@ -170,8 +170,8 @@ pub fn write_csv(path: &Path, rows: &[Row]) -> Result<()> {
     std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))
 }
 
-/// What one operator/precision series shows: its observed order and, for f32, where it stops
-/// improving.
+/// What one operator/precision series shows: its observed order and, in single precision or
+/// reduced storage, where round-off takes over.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct SeriesFit {
     /// `operator/precision`.
@@ -181,9 +181,11 @@ pub struct SeriesFit {
     pub order: f64,
     /// Points fitted.
     pub points: usize,
-    /// f32 only: the resolution past which refining improves the error by less than 2x (a
-    /// second-order scheme gains 4x per doubling): the round-off floor. None if every step
-    /// improved, and for f64.
+    /// f32 compute or reduced storage only: the resolution past which round-off shows in the
+    /// error, where refining improves it by less than 2x or by more than second order allows
+    /// (a step's local order above [`ORDER_BAND`]: round-off of the right sign cancelling part
+    /// of the discretisation error): the round-off floor. None if every step kept to second
+    /// order, and for f64.
     pub floor_n: Option<usize>,
     /// The error at `floor_n`.
     pub floor_error: Option<f64>,
@@ -207,7 +209,10 @@ pub fn fit_series(rows: &[Row]) -> Vec<SeriesFit> {
                 .first()
                 .is_some_and(|r| r.precision == "f32" || r.storage != r.precision);
             for k in 1..pts.len() {
-                if single && pts[k].error > 0.5 * pts[k - 1].error {
+                let (coarse, fine) = (pts[k - 1], pts[k]);
+                let local_order =
+                    (coarse.error / fine.error).ln() / (fine.n as f64 / coarse.n as f64).ln();
+                if single && (fine.error > 0.5 * coarse.error || local_order > ORDER_BAND.1) {
                     floor = Some(pts[k - 1]);
                     last = k;
                     break;
@@ -278,7 +283,7 @@ pub fn markdown(title: &str, rows: &[Row], fits: &[SeriesFit]) -> String {
     }
     if !fits.is_empty() {
         s.push_str(
-            "\n| series | observed order | points | stops improving at n |\n|---|---|---|---|\n",
+            "\n| series | observed order | points | round-off floor from n |\n|---|---|---|---|\n",
         );
         for f in fits {
             let floor = match (f.floor_n, f.floor_error) {
@@ -856,6 +861,23 @@ mod tests {
         assert_eq!(fits.len(), 1);
         assert!((fits[0].order - 2.0).abs() < 1e-12);
         assert_eq!(fits[0].floor_n, None);
+    }
+
+    /// An f32 step that gains more than second order allows is round-off too (measured:
+    /// Taylor-Green BGK f32 1.21e-3 at n = 64, 2.10e-4 at 128, 4.66e-4 at 256): the floor is
+    /// where it starts, and the fit stops there.
+    #[test]
+    fn a_step_beyond_second_order_marks_the_floor() {
+        let errs = [1.964e-2, 4.847e-3, 1.209e-3, 2.100e-4, 4.664e-4];
+        let rows: Vec<Row> = [16, 32, 64, 128, 256]
+            .iter()
+            .zip(errs)
+            .map(|(&n, e)| row("bgk", "f32", n, n as f64, e))
+            .collect();
+        let fits = fit_series(&rows);
+        assert_eq!(fits[0].floor_n, Some(64));
+        assert_eq!(fits[0].points, 3);
+        assert!((fits[0].order - 2.01).abs() < 0.01, "{}", fits[0].order);
     }
 
     #[test]
