@@ -35,10 +35,21 @@ pub trait Stored<T: Real>: Copy + Send + Sync + Default + core::fmt::Debug + 'st
     fn as_compute(values: &[Self]) -> Option<&[T]>;
     /// The values themselves, mutable, where they are stored as they are.
     fn as_compute_mut(values: &mut [Self]) -> Option<&mut [T]>;
-    /// The populations of `V::LANES` consecutive cells of one slot (weight `w`), as lanes.
-    fn load_lanes<V: Lane<Scalar = T>>(token: V::Token, values: &[Self], w: T) -> V;
+    /// The populations of `V::LANES` consecutive cells of one slot (weight `w`), as lanes
+    /// (decoded through a block on the stack, which the compiler keeps in registers).
+    #[inline(always)]
+    fn load_lanes<V: Lane<Scalar = T>>(token: V::Token, values: &[Self], w: T) -> V {
+        let mut lanes = [T::zero(); MAX_LANES];
+        Self::decode_run(&values[..V::LANES], w, &mut lanes[..V::LANES]);
+        V::load(token, &lanes)
+    }
     /// Stores the `V::LANES` populations `x` of one slot (weight `w`) into `values`.
-    fn store_lanes<V: Lane<Scalar = T>>(x: V, values: &mut [Self], w: T);
+    #[inline(always)]
+    fn store_lanes<V: Lane<Scalar = T>>(x: V, values: &mut [Self], w: T) {
+        let mut lanes = [T::zero(); MAX_LANES];
+        x.store(&mut lanes);
+        Self::encode_run(&mut lanes[..V::LANES], w, &mut values[..V::LANES]);
+    }
     /// Decodes a run of values of one slot (weight `w`) into `out` (the same length).
     #[inline(always)]
     fn decode_run(values: &[Self], w: T, out: &mut [T]) {
@@ -107,18 +118,6 @@ impl Stored<f64> for f32 {
     }
     fn as_compute_mut(_: &mut [Self]) -> Option<&mut [f64]> {
         None
-    }
-    #[inline(always)]
-    fn load_lanes<V: Lane<Scalar = f64>>(token: V::Token, values: &[Self], w: f64) -> V {
-        let mut lanes = [0.0f64; MAX_LANES];
-        Self::decode_run(&values[..V::LANES], w, &mut lanes[..V::LANES]);
-        V::load(token, &lanes)
-    }
-    #[inline(always)]
-    fn store_lanes<V: Lane<Scalar = f64>>(x: V, values: &mut [Self], w: f64) {
-        let mut lanes = [0.0f64; MAX_LANES];
-        x.store(&mut lanes);
-        Self::encode_run(&mut lanes[..V::LANES], w, &mut values[..V::LANES]);
     }
 }
 
@@ -192,18 +191,6 @@ impl Stored<f32> for half::f16 {
     fn as_compute_mut(_: &mut [Self]) -> Option<&mut [f32]> {
         None
     }
-    #[inline(always)]
-    fn load_lanes<V: Lane<Scalar = f32>>(token: V::Token, values: &[Self], w: f32) -> V {
-        let mut lanes = [0.0f32; MAX_LANES];
-        Self::decode_run(&values[..V::LANES], w, &mut lanes[..V::LANES]);
-        V::load(token, &lanes)
-    }
-    #[inline(always)]
-    fn store_lanes<V: Lane<Scalar = f32>>(x: V, values: &mut [Self], w: f32) {
-        let mut lanes = [0.0f32; MAX_LANES];
-        x.store(&mut lanes);
-        Self::encode_run(&mut lanes[..V::LANES], w, &mut values[..V::LANES]);
-    }
 }
 
 /// f64 populations kept in IEEE half precision, shifted by their weight and scaled by 2^15:
@@ -225,18 +212,6 @@ impl Stored<f64> for half::f16 {
     }
     fn as_compute_mut(_: &mut [Self]) -> Option<&mut [f64]> {
         None
-    }
-    #[inline(always)]
-    fn load_lanes<V: Lane<Scalar = f64>>(token: V::Token, values: &[Self], w: f64) -> V {
-        let mut lanes = [0.0f64; MAX_LANES];
-        Self::decode_run(&values[..V::LANES], w, &mut lanes[..V::LANES]);
-        V::load(token, &lanes)
-    }
-    #[inline(always)]
-    fn store_lanes<V: Lane<Scalar = f64>>(x: V, values: &mut [Self], w: f64) {
-        let mut lanes = [0.0f64; MAX_LANES];
-        x.store(&mut lanes);
-        Self::encode_run(&mut lanes[..V::LANES], w, &mut values[..V::LANES]);
     }
 }
 
