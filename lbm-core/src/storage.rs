@@ -33,8 +33,6 @@ pub trait Stored<T: Real>: Copy + Send + Sync + Default + core::fmt::Debug + 'st
     fn encode(x: T, w: T) -> Self;
     /// The values themselves, where they are stored as they are.
     fn as_compute(values: &[Self]) -> Option<&[T]>;
-    /// The values themselves, mutable, where they are stored as they are.
-    fn as_compute_mut(values: &mut [Self]) -> Option<&mut [T]>;
     /// The populations of `V::LANES` consecutive cells of one slot (weight `w`), as lanes
     /// (decoded through a block on the stack, which the compiler keeps in registers).
     #[inline(always)]
@@ -84,10 +82,6 @@ macro_rules! exact {
                 Some(values)
             }
             #[inline(always)]
-            fn as_compute_mut(values: &mut [Self]) -> Option<&mut [$t]> {
-                Some(values)
-            }
-            #[inline(always)]
             fn load_lanes<V: Lane<Scalar = $t>>(token: V::Token, values: &[Self], _w: $t) -> V {
                 V::load(token, values)
             }
@@ -114,9 +108,6 @@ impl Stored<f64> for f32 {
         (x - w) as f32
     }
     fn as_compute(_: &[Self]) -> Option<&[f64]> {
-        None
-    }
-    fn as_compute_mut(_: &mut [Self]) -> Option<&mut [f64]> {
         None
     }
 }
@@ -188,9 +179,6 @@ impl Stored<f32> for half::f16 {
     fn as_compute(_: &[Self]) -> Option<&[f32]> {
         None
     }
-    fn as_compute_mut(_: &mut [Self]) -> Option<&mut [f32]> {
-        None
-    }
 }
 
 /// f64 populations kept in IEEE half precision, shifted by their weight and scaled by 2^15:
@@ -208,9 +196,6 @@ impl Stored<f64> for half::f16 {
         half::f16::from_bits(f32_to_half((x - w) as f32, 0.0))
     }
     fn as_compute(_: &[Self]) -> Option<&[f64]> {
-        None
-    }
-    fn as_compute_mut(_: &mut [Self]) -> Option<&mut [f64]> {
         None
     }
 }
