@@ -27,7 +27,9 @@ pub struct Cli {
 /// Subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
-    /// Run a validation case against its analytical or published reference.
+    /// Run a validation case against its analytical or published reference (under `mpirun -n
+    /// K`, built with `--features mpi`, `taylor-green` and `cavity` cut into K slabs, with the
+    /// same report as on one rank).
     #[command(subcommand)]
     Validate(validate::Case),
     /// Run the bare stream-collide kernel on a periodic box and report MLUPS (under `mpirun -n K`,
@@ -46,11 +48,18 @@ pub enum Command {
 
 /// Runs the parsed command (inside the thread pool the caller set up) and returns its report.
 pub fn execute(cli: &Cli) -> Result<Report> {
-    let box_bench = matches!(&cli.command, Command::Bench(a) if a.scene.is_none());
+    let decomposed = match &cli.command {
+        Command::Bench(a) => a.scene.is_none(),
+        Command::Validate(case) => matches!(
+            case,
+            validate::Case::TaylorGreen(_) | validate::Case::Cavity(_)
+        ),
+        _ => false,
+    };
     let ranks = crate::ranks::count();
-    if ranks > 1 && !box_bench {
+    if ranks > 1 && !decomposed {
         anyhow::bail!(
-            "{ranks} ranks: only `bench` on a box runs on several MPI ranks yet (run it with mpirun -n 1, or without mpirun)"
+            "{ranks} ranks: only `bench` on a box, `validate taylor-green` and `validate cavity` run on several MPI ranks yet (run this with mpirun -n 1, or without mpirun)"
         );
     }
     match &cli.command {

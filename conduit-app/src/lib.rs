@@ -8,6 +8,7 @@
 //! ```
 //! use conduit_app::dispatch::{LatticeArg, OperatorArg, OperatorSpec, PrecisionArg, StorageArg};
 //! use conduit_app::validate::taylor_green::TaylorGreen;
+//! use conduit_app::ranks::Ranks;
 //! let spec = OperatorSpec::new(OperatorArg::Bgk, 0.8);
 //! let job = TaylorGreen {
 //!     n: 16,
@@ -15,6 +16,7 @@
 //!     streaming: lbm_core::Streaming::Auto,
 //!     steps: None,
 //!     storage: StorageArg::F64,
+//!     ranks: Ranks::one(),
 //! };
 //! let run = job.run_with(LatticeArg::D2q9, PrecisionArg::F64, spec)?;
 //! assert!(run.l2_velocity < 0.03); // 1.96e-2 expected at N = 16 (refdata)

@@ -1,36 +1,70 @@
 //! The MPI ranks this process runs among: under `mpirun` with the `mpi` feature, the ranks of
-//! `MPI_COMM_WORLD`; otherwise one rank. `bench` cuts its box into one slab per rank (lbm-mpi);
-//! only rank 0 prints.
+//! `MPI_COMM_WORLD`; otherwise one rank. `bench` cuts its box into one slab per rank, the
+//! Taylor-Green and cavity validations their domain (lbm-mpi); only rank 0 prints and writes.
+
+use lbm_mpi::{Shared, Transport};
 
 /// The MPI world when there are several ranks (feature `mpi`, run under `mpirun -n K`, K > 1).
 #[cfg(feature = "mpi")]
 pub fn world() -> Option<lbm_mpi::mpi::World> {
-    use lbm_mpi::Transport;
     lbm_mpi::mpi::World::new().filter(|w| w.size() > 1)
 }
 
 /// Number of ranks (1 without MPI).
 pub fn count() -> usize {
-    #[cfg(feature = "mpi")]
-    {
-        use lbm_mpi::Transport;
-        world().map_or(1, |w| w.size())
-    }
-    #[cfg(not(feature = "mpi"))]
-    {
-        1
-    }
+    Ranks::world().count()
 }
 
 /// Whether this process prints and writes: rank 0, or the only one.
 pub fn is_root() -> bool {
-    #[cfg(feature = "mpi")]
-    {
-        use lbm_mpi::Transport;
-        world().is_none_or(|w| w.rank() == 0)
+    Ranks::world().is_root()
+}
+
+/// The ranks a decomposed computation runs on, as this process sees them: one (the whole
+/// domain here), or this process's rank of several, each holding one slab. Clones are handles
+/// to the same rank.
+#[derive(Clone, Debug, Default)]
+pub struct Ranks(Option<Shared>);
+
+impl Ranks {
+    /// One rank: no decomposition.
+    pub fn one() -> Self {
+        Self(None)
     }
-    #[cfg(not(feature = "mpi"))]
-    {
-        true
+
+    /// The rank `transport` is (one rank where it has a single one): for running ranks as
+    /// threads of one process (tests), or over another transport.
+    pub fn of(transport: impl Transport + 'static) -> Self {
+        Self((transport.size() > 1).then(|| Shared::new(transport)))
+    }
+
+    /// This process's rank of `MPI_COMM_WORLD` under `mpirun -n K`, K > 1 (feature `mpi`); one
+    /// rank otherwise.
+    pub fn world() -> Self {
+        #[cfg(feature = "mpi")]
+        if let Some(world) = world() {
+            return Self::of(world);
+        }
+        Self::one()
+    }
+
+    /// Number of ranks.
+    pub fn count(&self) -> usize {
+        self.0.as_ref().map_or(1, Transport::size)
+    }
+
+    /// This rank, `0..count`.
+    pub fn rank(&self) -> usize {
+        self.0.as_ref().map_or(0, Transport::rank)
+    }
+
+    /// Whether this is rank 0, the one that prints and writes.
+    pub fn is_root(&self) -> bool {
+        self.rank() == 0
+    }
+
+    /// The transport to the other ranks; `None` for one rank.
+    pub fn transport(&self) -> Option<Shared> {
+        self.0.clone()
     }
 }

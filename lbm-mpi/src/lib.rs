@@ -51,6 +51,6 @@ pub mod slabs;
 pub mod subdomain;
 pub mod transport;
 
-pub use slabs::{DecompositionError, Slabs, interior_values};
+pub use slabs::{DecompositionError, Slabs, interior_values, load_interior_values};
 pub use subdomain::SubdomainSides;
-pub use transport::{Threads, Transport};
+pub use transport::{Shared, Threads, Transport};

@@ -12,6 +12,8 @@ const TO_LOW: Tag = 1;
 const TO_HIGH: Tag = 2;
 /// Tag of a gather part.
 const GATHER: Tag = 3;
+/// Tag of a broadcast's values.
+const BROADCAST: Tag = 4;
 
 /// This process's rank of `MPI_COMM_WORLD`. MPI must be initialised first (`mpi::initialize`,
 /// the returned universe kept alive while the run lasts); calls come from the thread that
@@ -94,6 +96,23 @@ impl Transport for World {
             parts.push(part);
         }
         Some(parts)
+    }
+
+    fn broadcast(&mut self, values: Vec<f64>) -> Vec<f64> {
+        // Point to point, as the gather: the length travels with each message.
+        let world = SimpleCommunicator::world();
+        if self.rank != 0 {
+            let (values, _) = world
+                .process_at_rank(0)
+                .receive_vec_with_tag::<f64>(BROADCAST);
+            return values;
+        }
+        for k in 1..self.size {
+            world
+                .process_at_rank(k as i32)
+                .send_with_tag(&values[..], BROADCAST);
+        }
+        values
     }
 }
 

@@ -2,7 +2,9 @@
 
 use core::ops::Range;
 
-use lbm_core::{Grid, Lattice, Populations, Real};
+use lbm_core::{Grid, Lattice, Populations, Real, Stored};
+
+use crate::transport::Transport;
 
 /// Why a decomposition was refused.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -154,15 +156,15 @@ impl Slabs {
 
     /// Rank `rank`'s part of the interior of `global`, logical values in every layout: for
     /// starting every rank from the same global state.
-    pub fn scatter<L: Lattice, T: Real>(
+    pub fn scatter<L: Lattice, T: Real, S: Stored<T>>(
         &self,
-        global: &Populations<L, T>,
+        global: &Populations<L, T, S>,
         rank: usize,
     ) -> Populations<L, T> {
         assert_eq!(*global.grid(), self.global, "the global grid differs");
         let grid = self.local_grid(rank);
         let [ox, oy, oz] = self.offset(rank);
-        let mut local = Populations::new(grid);
+        let mut local = Populations::<L, T>::new(grid);
         for z in 0..grid.nz() {
             for y in 0..grid.ny() {
                 for x in 0..grid.nx() {
@@ -192,11 +194,53 @@ impl Slabs {
         }
         all
     }
+
+    /// The whole domain's interior on every rank: each rank's slab `local` (this rank's, as
+    /// [`interior_values`] gives it) gathered on rank 0 in rank order, assembled, and sent back
+    /// to every rank, in the order [`interior_values`] gives for the global grid. For
+    /// diagnostics that need the whole field (errors against a reference, a steady-state test):
+    /// every rank then takes the same decisions from the same values.
+    pub fn gather_whole(&self, local: Vec<f64>, transport: &mut impl Transport) -> Vec<f64> {
+        let whole = transport
+            .gather(local)
+            .map(|parts| self.assemble(&parts, values_per_cell(&parts, self)))
+            .unwrap_or_default();
+        transport.broadcast(whole)
+    }
+}
+
+/// Values per cell of rank-ordered `parts` of `slabs` (their total over the global cells).
+fn values_per_cell(parts: &[Vec<f64>], slabs: &Slabs) -> usize {
+    parts.iter().map(Vec::len).sum::<usize>() / slabs.global.cells()
+}
+
+/// Sets every interior cell's populations from `values` in the order [`interior_values`] gives
+/// (the inverse of it: exact for values that came from the same storage).
+///
+/// # Panics
+/// If `values` does not hold Q values per interior cell of `f`'s grid.
+pub fn load_interior_values<L: Lattice, T: Real, S: Stored<T>>(
+    f: &mut Populations<L, T, S>,
+    values: &[f64],
+) {
+    let g = *f.grid();
+    assert_eq!(values.len(), g.cells() * L::Q, "values for the interior");
+    let mut next = values.iter();
+    for z in 0..g.nz() {
+        for y in 0..g.ny() {
+            for x in 0..g.nx() {
+                for i in 0..L::Q {
+                    let value = *next.next().expect("length checked");
+                    f.set(i, x, y, z, T::c(value));
+                }
+            }
+        }
+    }
 }
 
 /// Every interior cell's populations, logical values whatever the layout, as f64 (exact for
 /// f32 and f64): cells in (z, y, x) order, each cell's Q populations in lattice order.
-pub fn interior_values<L: Lattice, T: Real>(f: &Populations<L, T>) -> Vec<f64> {
+pub fn interior_values<L: Lattice, T: Real, S: Stored<T>>(f: &Populations<L, T, S>) -> Vec<f64> {
     let g = *f.grid();
     let mut values = Vec::with_capacity(g.cells() * L::Q);
     for z in 0..g.nz() {
@@ -238,6 +282,36 @@ mod tests {
                     prop_assert!(max - min <= 1 && *min >= 1);
                 }
                 Err(e) => prop_assert!(ranks > n, "{e}"),
+            }
+        }
+    }
+
+    /// Every rank gets the whole interior back from the slabs it was cut into, in every storage
+    /// layout's logical order, and loading it into a fresh field restores the field exactly.
+    #[test]
+    fn gathered_slabs_are_the_whole_field_on_every_rank() {
+        use crate::transport::Threads;
+        use lbm_core::D2Q9;
+        let grid = Grid::new_2d(7, 11).unwrap();
+        let whole = crate::check::structured_state::<D2Q9>(grid);
+        let expected = interior_values(&whole);
+        for ranks in 1..=4 {
+            let slabs = Slabs::new(grid, ranks).unwrap();
+            let got: Vec<Vec<f64>> = std::thread::scope(|s| {
+                let handles: Vec<_> = Threads::world(ranks)
+                    .into_iter()
+                    .map(|mut t| {
+                        let part = interior_values(&slabs.scatter(&whole, t.rank()));
+                        s.spawn(move || slabs.gather_whole(part, &mut t))
+                    })
+                    .collect();
+                handles.into_iter().map(|h| h.join().unwrap()).collect()
+            });
+            for values in got {
+                assert_eq!(values, expected, "{ranks} ranks");
+                let mut restored = Populations::<D2Q9, f64>::new(grid);
+                load_interior_values(&mut restored, &values);
+                assert_eq!(interior_values(&restored), expected);
             }
         }
     }

@@ -100,6 +100,11 @@ impl<T: Real, X: Transport> SubdomainSides<T, X> {
     }
 
     /// The transport.
+    pub fn transport(&self) -> &X {
+        &self.transport
+    }
+
+    /// The transport, mutable.
     pub fn transport_mut(&mut self) -> &mut X {
         &mut self.transport
     }

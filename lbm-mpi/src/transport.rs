@@ -25,6 +25,97 @@ pub trait Transport: Send + Sync {
 
     /// Every rank's `values` on rank 0, in rank order; `None` on the other ranks.
     fn gather(&mut self, values: Vec<f64>) -> Option<Vec<Vec<f64>>>;
+
+    /// Rank 0's `values` on every rank (what the other ranks pass is ignored).
+    fn broadcast(&mut self, values: Vec<f64>) -> Vec<f64>;
+}
+
+impl<X: Transport + ?Sized> Transport for Box<X> {
+    fn rank(&self) -> usize {
+        (**self).rank()
+    }
+
+    fn size(&self) -> usize {
+        (**self).size()
+    }
+
+    fn exchange(
+        &mut self,
+        to_low: Option<Vec<f64>>,
+        to_high: Option<Vec<f64>>,
+    ) -> (Option<Vec<f64>>, Option<Vec<f64>>) {
+        (**self).exchange(to_low, to_high)
+    }
+
+    fn gather(&mut self, values: Vec<f64>) -> Option<Vec<Vec<f64>>> {
+        (**self).gather(values)
+    }
+
+    fn broadcast(&mut self, values: Vec<f64>) -> Vec<f64> {
+        (**self).broadcast(values)
+    }
+}
+
+/// One rank's transport shared by several users in turn (the halo rules of successive runs,
+/// the gathers between them): clones are handles to the same rank.
+#[derive(Clone)]
+pub struct Shared {
+    rank: usize,
+    size: usize,
+    inner: std::sync::Arc<Mutex<Box<dyn Transport>>>,
+}
+
+impl Shared {
+    /// A shared handle to `transport`.
+    pub fn new(transport: impl Transport + 'static) -> Self {
+        Self {
+            rank: transport.rank(),
+            size: transport.size(),
+            inner: std::sync::Arc::new(Mutex::new(Box::new(transport))),
+        }
+    }
+
+    fn with<R>(&self, job: impl FnOnce(&mut dyn Transport) -> R) -> R {
+        // A rank's transport is only ever used by that rank's thread, one call at a time; a
+        // poisoned lock means a call panicked, and the panic was already reported.
+        let mut transport = self.inner.lock().unwrap_or_else(|p| p.into_inner());
+        job(transport.as_mut())
+    }
+}
+
+impl std::fmt::Debug for Shared {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Shared")
+            .field("rank", &self.rank)
+            .field("size", &self.size)
+            .finish()
+    }
+}
+
+impl Transport for Shared {
+    fn rank(&self) -> usize {
+        self.rank
+    }
+
+    fn size(&self) -> usize {
+        self.size
+    }
+
+    fn exchange(
+        &mut self,
+        to_low: Option<Vec<f64>>,
+        to_high: Option<Vec<f64>>,
+    ) -> (Option<Vec<f64>>, Option<Vec<f64>>) {
+        self.with(|t| t.exchange(to_low, to_high))
+    }
+
+    fn gather(&mut self, values: Vec<f64>) -> Option<Vec<Vec<f64>>> {
+        self.with(|t| t.gather(values))
+    }
+
+    fn broadcast(&mut self, values: Vec<f64>) -> Vec<f64> {
+        self.with(|t| t.broadcast(values))
+    }
 }
 
 /// A message between two ranks: its kind and its values.
@@ -39,6 +130,8 @@ enum Tag {
     ToHigh,
     /// A part of a gather.
     Gather,
+    /// Rank 0's values of a broadcast.
+    Broadcast,
 }
 
 /// One rank of a set of ranks that are threads of one process, joined by channels (one per
@@ -126,6 +219,16 @@ impl Transport for Threads {
                 .collect()
         })
     }
+
+    fn broadcast(&mut self, values: Vec<f64>) -> Vec<f64> {
+        if self.rank != 0 {
+            return self.receive(0, Tag::Broadcast).expect("broadcast values");
+        }
+        for k in 1..self.size() {
+            self.send(k, (Tag::Broadcast, Some(values.clone())));
+        }
+        values
+    }
 }
 
 #[cfg(test)]
@@ -133,7 +236,8 @@ mod tests {
     use super::*;
 
     /// Each rank gets its low neighbour's message for it from the low side and its high
-    /// neighbour's from the high side, for 1, 2 and 5 ranks; the gather is in rank order.
+    /// neighbour's from the high side, for 1, 2 and 5 ranks; the gather is in rank order; a
+    /// broadcast gives every rank rank 0's values.
     #[test]
     fn neighbours_receive_what_was_sent_towards_them() {
         for size in [1, 2, 5] {
@@ -145,13 +249,18 @@ mod tests {
                             let r = t.rank() as f64;
                             let got = t.exchange(Some(vec![r, -1.0]), Some(vec![r, 1.0]));
                             let gathered = t.gather(vec![r]);
-                            (t.rank(), got, gathered)
+                            let mut shared = Shared::new(t);
+                            let broadcast = shared.clone().broadcast(vec![r + 10.0]);
+                            let again = shared.gather(vec![r]);
+                            assert_eq!(again, gathered, "a shared handle gathers alike");
+                            (shared.rank(), got, gathered, broadcast)
                         })
                     })
                     .collect();
                 handles.into_iter().map(|h| h.join().unwrap()).collect()
             });
-            for (rank, (from_low, from_high), gathered) in results {
+            for (rank, (from_low, from_high), gathered, broadcast) in results {
+                assert_eq!(broadcast, vec![10.0], "{size} ranks: rank 0's values");
                 let (low, high) = ((rank + size - 1) % size, (rank + 1) % size);
                 assert_eq!(from_low, Some(vec![low as f64, 1.0]), "{size} ranks");
                 assert_eq!(from_high, Some(vec![high as f64, -1.0]), "{size} ranks");

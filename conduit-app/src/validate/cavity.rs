@@ -13,6 +13,7 @@ use lbm_boundaries::{DomainSides, Face};
 use lbm_core::{Collision, Grid, Kernel, Lattice, Real, Simulation};
 use serde_json::json;
 
+use super::ranked::Ranked;
 use super::{OperatorArgs, blank_report, check_grid_memory_streaming, check_n, run_to_steady};
 use crate::dispatch::{
     Job, LatticeArg, OperatorSpec, OperatorStats, PrecisionArg, StorageArg, dispatch_2d,
@@ -164,6 +165,8 @@ pub struct Cavity {
     pub max_steps: Option<u64>,
     /// What the populations are stored in (at most the compute precision).
     pub storage: StorageArg,
+    /// The ranks the cavity is cut across (one slab each; the report is the same for any count).
+    pub ranks: crate::ranks::Ranks,
 }
 
 /// The relaxation time giving Reynolds number `re` on an `n` cavity with the lid at [`U_LID`].
@@ -255,19 +258,20 @@ struct StoredCavity<L: Lattice, T: Real, C> {
     sim: Simulation<L, T, C, lbm_core::NoForce, DomainSides<T>>,
 }
 
-impl<L: Lattice, T: Real, C: Collision<L, T> + OperatorStats> lbm_core::StorageJob<T>
+impl<L: Lattice, T: Real, C: Collision<L, T> + Clone + OperatorStats> lbm_core::StorageJob<T>
     for StoredCavity<L, T, C>
 {
     type Output = Result<Report>;
 
     fn run<S: lbm_core::Stored<T>>(self) -> Result<Report> {
         let this = self.cavity;
-        let mut sim = self.sim.with_storage::<S>();
+        let sides = self.sim.halo().clone();
+        let mut sim = Ranked::new(self.sim.with_storage::<S>(), &sides, &this.ranks)?;
         let n = this.n;
         let u_lid = this.u_lid;
         let mid = n / 2;
         // Centrelines through node column/row `mid` (exactly x = 0.5 when n is odd).
-        let probe = |sim: &Simulation<L, T, C, lbm_core::NoForce, DomainSides<T>, S>| -> Vec<f64> {
+        let probe = |sim: &Ranked<L, T, C, DomainSides<T>, S>| -> Vec<f64> {
             let mut v: Vec<f64> = (0..n)
                 .map(|y| sim.macroscopic(mid, y, 0).1[0].f64())
                 .collect();
@@ -353,7 +357,7 @@ impl<L: Lattice, T: Real, C: Collision<L, T> + OperatorStats> lbm_core::StorageJ
             "drift": drift, "steady": steady_reached, "max_steps": this.max_steps, "health_failure": steady.failure,
             "fixed_steps": this.steps,
         });
-        if let Some(stats) = super::entropic_json(sim.collision(), steady.steps, (n * n) as u64) {
+        if let Some(stats) = super::entropic_json(&sim, steady.steps, (n * n) as u64) {
             details["entropic"] = stats;
         }
         if (this.re - re_int as f64).abs() < 1e-9
@@ -410,7 +414,7 @@ impl<L: Lattice, T: Real, C: Collision<L, T> + OperatorStats> lbm_core::StorageJ
             };
         }
         report.details = details;
-        if let Some(dir) = &this.out {
+        if let Some(dir) = this.out.as_ref().filter(|_| this.ranks.is_root()) {
             std::fs::create_dir_all(dir)
                 .with_context(|| format!("cannot create {}", dir.display()))?;
             let mut cu = String::from("y,u\n");
@@ -588,9 +592,12 @@ pub fn execute(a: &Args) -> Result<Report> {
         steps: a.steps,
         max_steps: a.max_steps,
         storage,
+        ranks: crate::ranks::Ranks::world(),
     };
+    let ranks = job.ranks.count();
     let mut report =
         a.op.finish(dispatch_2d(a.op.precision, sp, job)?, LatticeArg::D2q9)?;
     report.details["storage"] = storage.name().into();
+    report.details["ranks"] = ranks.into();
     Ok(report)
 }

@@ -6,6 +6,7 @@ pub mod cylinder;
 pub mod particles;
 pub mod plot;
 pub mod poiseuille;
+pub mod ranked;
 pub mod settling;
 pub mod shear_layer;
 pub mod taylor_green;
@@ -74,14 +75,25 @@ pub struct Timed {
     pub failure: Option<HealthError>,
 }
 
-/// Runs `steps` steps, checking health (over the fluid cells of `flags`, or every cell) every
-/// [`HEALTH_INTERVAL`] steps and at the end; stops at the first unhealthy state. Only stepping is
-/// timed.
-pub fn run_checked<L, T, C, F, H, S>(
-    sim: &mut Simulation<L, T, C, F, H, S>,
-    steps: u64,
-    flags: Option<&lbm_core::CellFlags>,
-) -> Timed
+/// What a validation case steps and checks: a [`Simulation`], or a [`ranked::Ranked`] flow
+/// (this rank's slab of a decomposed one).
+pub trait Stepper {
+    /// Runs `steps` steps.
+    fn advance(&mut self, steps: u64);
+
+    /// Checks for NaN, non-positive density and Mach >= `mach_limit` over the fluid cells of
+    /// `flags`, or every cell.
+    fn check_health(
+        &self,
+        mach_limit: f64,
+        flags: Option<&lbm_core::CellFlags>,
+    ) -> Result<lbm_core::HealthReport, HealthError>;
+
+    /// The collision operator's name.
+    fn operator_name(&self) -> &'static str;
+}
+
+impl<L, T, C, F, H, S> Stepper for Simulation<L, T, C, F, H, S>
 where
     L: Lattice,
     T: Real,
@@ -90,20 +102,44 @@ where
     H: HaloRule<L, T, S>,
     S: lbm_core::Stored<T>,
 {
+    fn advance(&mut self, steps: u64) {
+        self.run(steps);
+    }
+
+    fn check_health(
+        &self,
+        mach_limit: f64,
+        flags: Option<&lbm_core::CellFlags>,
+    ) -> Result<lbm_core::HealthReport, HealthError> {
+        match flags {
+            Some(flags) => self.health_fluid(mach_limit, flags),
+            None => self.health(mach_limit),
+        }
+    }
+
+    fn operator_name(&self) -> &'static str {
+        self.collision().name()
+    }
+}
+
+/// Runs `steps` steps, checking health (over the fluid cells of `flags`, or every cell) every
+/// [`HEALTH_INTERVAL`] steps and at the end; stops at the first unhealthy state. Only stepping is
+/// timed.
+pub fn run_checked(
+    sim: &mut impl Stepper,
+    steps: u64,
+    flags: Option<&lbm_core::CellFlags>,
+) -> Timed {
     let mut wall = 0.0;
     let mut done = 0;
     let limit = lbm_core::health::DEFAULT_MACH_LIMIT;
     while done < steps {
         let chunk = HEALTH_INTERVAL.min(steps - done);
         let start = Instant::now();
-        sim.run(chunk);
+        sim.advance(chunk);
         wall += start.elapsed().as_secs_f64();
         done += chunk;
-        let health = match flags {
-            Some(flags) => sim.health_fluid(limit, flags),
-            None => sim.health(limit),
-        };
-        if let Err(e) = health {
+        if let Err(e) = sim.check_health(limit, flags) {
             return Timed {
                 wall_seconds: wall,
                 steps: done,
@@ -165,22 +201,14 @@ pub struct Steady {
 
 /// Runs until the relative L2 change of `probe` over `interval` steps falls below `tolerance`
 /// (or `max_steps`), checking health every [`HEALTH_INTERVAL`] steps over the cells `fluid` holds.
-pub fn run_to_steady<L, T, C, F, H, S>(
-    sim: &mut Simulation<L, T, C, F, H, S>,
-    probe: impl Fn(&Simulation<L, T, C, F, H, S>) -> Vec<f64>,
+pub fn run_to_steady<Sp: Stepper>(
+    sim: &mut Sp,
+    probe: impl Fn(&Sp) -> Vec<f64>,
     interval: u64,
     tolerance: f64,
     max_steps: u64,
     flags: Option<&lbm_core::CellFlags>,
-) -> Steady
-where
-    L: Lattice,
-    T: Real,
-    C: Collision<L, T>,
-    F: BodyForce<T>,
-    H: HaloRule<L, T, S>,
-    S: lbm_core::Stored<T>,
-{
+) -> Steady {
     let (mut steps, mut wall, mut residual) = (0u64, 0.0, f64::INFINITY);
     let mut previous = probe(sim);
     let mut failure = None;
@@ -189,7 +217,7 @@ where
         steps += timed.steps;
         wall += timed.wall_seconds;
         if let Some(e) = timed.failure {
-            failure = Some(failure_json(&e, sim.collision().name()));
+            failure = Some(failure_json(&e, sim.operator_name()));
             break;
         }
         let current = probe(sim);

@@ -11,6 +11,7 @@ use anyhow::{Result, bail};
 use lbm_core::{Collision, Grid, Kernel, Lattice, Real, Simulation};
 use serde_json::json;
 
+use super::ranked::Ranked;
 use super::{
     OperatorArgs, blank_report, check_grid_memory_streaming, check_n, entropic_json, failure_json,
     run_checked,
@@ -58,6 +59,8 @@ pub struct TaylorGreen {
     pub steps: Option<u64>,
     /// What the populations are stored in (at most the compute precision).
     pub storage: StorageArg,
+    /// The ranks the box is cut across (one slab each; the report is the same for any count).
+    pub ranks: crate::ranks::Ranks,
 }
 
 /// The analytical vortex at `(x, y)` and time `t` on an `n`-cell period: density and (u, v).
@@ -118,14 +121,15 @@ struct StoredVortex<L: Lattice, T: Real, C> {
     sim: Simulation<L, T, C>,
 }
 
-impl<L: Lattice, T: Real, C: Collision<L, T> + OperatorStats> lbm_core::StorageJob<T>
+impl<L: Lattice, T: Real, C: Collision<L, T> + Clone + OperatorStats> lbm_core::StorageJob<T>
     for StoredVortex<L, T, C>
 {
     type Output = Result<TgRun>;
 
     fn run<S: lbm_core::Stored<T>>(self) -> Result<TgRun> {
         let n = self.tg.n;
-        let mut sim = self.sim.with_storage::<S>();
+        let sides = lbm_boundaries::DomainSides::periodic();
+        let mut sim = Ranked::new(self.sim.with_storage::<S>(), &sides, &self.tg.ranks)?;
         let nu = (sim.collision().relaxation_time().f64() - 0.5) / 3.0;
         let k = 2.0 * std::f64::consts::PI / n as f64;
         let energy = |sim: &Simulation<L, T, C, lbm_core::NoForce, lbm_core::Periodic, S>| -> f64 {
@@ -142,7 +146,7 @@ impl<L: Lattice, T: Real, C: Collision<L, T> + OperatorStats> lbm_core::StorageJ
             e
         };
         let e0 = energy(&sim);
-        let _ = sim.collision().take_entropic_stats();
+        let _ = sim.take_entropic_stats();
         let steps = self
             .tg
             .steps
@@ -185,7 +189,7 @@ impl<L: Lattice, T: Real, C: Collision<L, T> + OperatorStats> lbm_core::StorageJ
                 .failure
                 .as_ref()
                 .map(|e| failure_json(e, sim.collision().name())),
-            entropic: entropic_json(sim.collision(), timed.steps, g.cells() as u64),
+            entropic: entropic_json(&sim, timed.steps, g.cells() as u64),
         })
     }
 }
@@ -365,6 +369,7 @@ pub fn execute(a: &Args) -> Result<Report> {
     if a.out.is_some() && !a.convergence {
         bail!("--out: taylor-green writes its convergence plot with --convergence only");
     }
+    let ranks = crate::ranks::Ranks::world();
     let mut runs = Vec::new();
     for &n in &ns {
         let job = TaylorGreen {
@@ -373,10 +378,11 @@ pub fn execute(a: &Args) -> Result<Report> {
             streaming: a.op.streaming.into(),
             steps: a.steps,
             storage,
+            ranks: ranks.clone(),
         };
         runs.push(dispatch(a.lattice, a.op.precision, sp, job)?);
     }
-    if let Some(dir) = &a.out {
+    if let Some(dir) = a.out.as_ref().filter(|_| ranks.is_root()) {
         let series = format!(
             "{}, {}, {} stored as {}, tau = {}",
             a.lattice.name(),
@@ -396,6 +402,7 @@ pub fn execute(a: &Args) -> Result<Report> {
     }
     report.stamp(&a.op.provenance(a.lattice));
     report.details["tau"] = a.tau.into();
+    report.details["ranks"] = ranks.count().into();
     report.details["storage"] = storage.name().into();
     report.judge();
     Ok(report)

@@ -3,6 +3,7 @@
 #![allow(dead_code)]
 
 use conduit_app::dispatch::{OperatorArg, OperatorSpec, PrecisionArg, StorageArg};
+use conduit_app::ranks::Ranks;
 use conduit_app::report::Report;
 use conduit_app::validate::cavity::{self, Cavity};
 use lbm_core::Kernel;
@@ -24,6 +25,7 @@ pub fn cavity_report(re: f64) -> Report {
         steps: None,
         max_steps: None,
         storage: StorageArg::F64,
+        ranks: Ranks::one(),
     })
     .run_with(
         PrecisionArg::F64,

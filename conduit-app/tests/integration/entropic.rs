@@ -2,6 +2,7 @@
 //! the threshold, second order on a smooth flow otherwise, and stable where BGK diverges.
 
 use conduit_app::dispatch::{LatticeArg, OperatorArg, OperatorSpec, PrecisionArg, StorageArg};
+use conduit_app::ranks::Ranks;
 use conduit_app::report::observed_order;
 use conduit_app::validate::cavity::Cavity;
 use conduit_app::validate::shear_layer::ShearLayer;
@@ -22,6 +23,7 @@ fn taylor_green(spec: OperatorSpec, n: usize) -> conduit_app::validate::taylor_g
         streaming: Default::default(),
         steps: None,
         storage: StorageArg::F64,
+        ranks: Ranks::one(),
     };
     (job)
         .run_with(LatticeArg::D2q9, PrecisionArg::F64, spec)
@@ -93,6 +95,7 @@ fn lbmpy_cavity(op: OperatorArg) -> conduit_app::report::Report {
         steps: Some(1000),
         max_steps: None,
         storage: StorageArg::F64,
+        ranks: Ranks::one(),
     };
     (job)
         .run_with(PrecisionArg::F64, OperatorSpec::new(op, 1.0 / 1.9999))

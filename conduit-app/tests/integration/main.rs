@@ -7,6 +7,7 @@ mod conduit;
 mod entropic;
 mod faults;
 mod particles;
+mod ranks;
 mod scene_fuzz;
 mod study;
 mod validation;

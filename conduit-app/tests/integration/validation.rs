@@ -4,6 +4,7 @@ use crate::common;
 
 use common::spec;
 use conduit_app::dispatch::{LatticeArg, OperatorArg, PrecisionArg, StorageArg};
+use conduit_app::ranks::Ranks;
 use conduit_app::report::observed_order;
 use conduit_app::validate::poiseuille::{self, Drive, Poiseuille};
 use conduit_app::validate::taylor_green::{CONVERGENCE_NS, TaylorGreen};
@@ -24,6 +25,7 @@ fn taylor_green_is_second_order_for_bgk_and_trt() {
                     streaming: Default::default(),
                     steps: None,
                     storage: StorageArg::F64,
+                    ranks: Ranks::one(),
                 };
                 (job)
                     .run_with(LatticeArg::D2q9, PrecisionArg::F64, spec(op, 0.8))
@@ -58,6 +60,7 @@ fn taylor_green_keeps_its_error_in_reduced_storage() {
             streaming: Default::default(),
             steps: None,
             storage,
+            ranks: Ranks::one(),
         };
         job.run_with(LatticeArg::D2q9, precision, spec(OperatorArg::Bgk, 0.8))
             .unwrap()
@@ -85,6 +88,7 @@ fn three_d_lattices_decay_at_the_analytical_rate() {
             streaming: Default::default(),
             steps: None,
             storage: StorageArg::F64,
+            ranks: Ranks::one(),
         };
         let run = (job)
             .run_with(lattice, PrecisionArg::F64, spec(OperatorArg::Bgk, 0.8))

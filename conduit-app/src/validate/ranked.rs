@@ -1,0 +1,241 @@
+//! A validation case's flow on one rank or on several: the whole simulation, or this rank's slab
+//! of it (lbm-mpi) with the whole field gathered onto every rank after each run, so that the
+//! case's diagnostics (errors against its reference, its steady-state test, health) read the
+//! same values in the same order as on one rank and every rank takes the same decisions. The
+//! report is then identical, bit for bit, for any number of ranks.
+//!
+//! The gather costs a copy of the whole field every [`super::HEALTH_INTERVAL`] steps and every
+//! rank holds the whole field: right for validation grids, not for production runs, whose
+//! diagnostics must stay on their slabs.
+
+use std::ops::Deref;
+
+use anyhow::{Result, bail};
+use lbm_boundaries::DomainSides;
+use lbm_core::{
+    CellFlags, Collision, HaloRule, HealthError, HealthReport, Lattice, NoForce, Real, Simulation,
+    Stored,
+};
+use lbm_entropic::EntropicStats;
+use lbm_mpi::{Shared, Slabs, SubdomainSides, Transport, interior_values, load_interior_values};
+
+use super::Stepper;
+use crate::dispatch::OperatorStats;
+use crate::ranks::Ranks;
+
+/// One rank's slab: its own simulation and where it lies in the whole.
+struct Slab<L: Lattice, T: Real, C> {
+    sim: Simulation<L, T, C, NoForce, SubdomainSides<T, Shared>>,
+    slabs: Slabs,
+}
+
+/// The flow a case steps: `whole` holds the whole field on every rank; with several ranks it
+/// is never stepped itself but loaded from the slabs after each run.
+pub struct Ranked<L: Lattice, T: Real, C, H, S: Stored<T>> {
+    whole: Simulation<L, T, C, NoForce, H, S>,
+    slab: Option<Slab<L, T, C>>,
+}
+
+impl<L, T, C, H, S> Ranked<L, T, C, H, S>
+where
+    L: Lattice,
+    T: Real,
+    C: Collision<L, T> + Clone,
+    H: HaloRule<L, T, S>,
+    S: Stored<T>,
+{
+    /// `whole`, set up and initialised, on `ranks`: cut into one slab per rank with the domain's
+    /// sides `sides` (the same rule as `whole`'s halo) and this rank's part of the initial field.
+    /// Refused where the field is stored in another precision than it is computed in (the slabs
+    /// exchange compute-precision populations) or where the domain has fewer layers than ranks.
+    pub fn new(
+        whole: Simulation<L, T, C, NoForce, H, S>,
+        sides: &DomainSides<T>,
+        ranks: &Ranks,
+    ) -> Result<Self> {
+        let Some(transport) = ranks.transport() else {
+            return Ok(Self { whole, slab: None });
+        };
+        if whole.storage_name() != T::NAME {
+            bail!(
+                "--storage = {}: on {} ranks the populations are stored in the --precision ({}) only",
+                whole.storage_name(),
+                ranks.count(),
+                T::NAME
+            );
+        }
+        let slabs = Slabs::new(*whole.grid(), ranks.count())?;
+        let rank = transport.rank();
+        let halo = SubdomainSides::new(sides, &slabs, transport)?;
+        let mut sim = Simulation::new(slabs.local_grid(rank), whole.collision().clone())
+            .with_kernel(whole.kernel())
+            .with_streaming(whole.streaming())
+            .with_halo(halo);
+        *sim.populations_mut() = slabs.scatter(whole.populations(), rank);
+        sim.set_time(whole.time());
+        Ok(Self {
+            whole,
+            slab: Some(Slab { sim, slabs }),
+        })
+    }
+}
+
+impl<L: Lattice, T: Real, C: Collision<L, T>, H: HaloRule<L, T, S>, S: Stored<T>>
+    Ranked<L, T, C, H, S>
+{
+    /// The grid this rank steps: its slab, or the whole domain on one rank.
+    pub fn stepped_grid(&self) -> lbm_core::Grid {
+        match &self.slab {
+            Some(slab) => slab.slabs.local_grid(slab.sim.halo().transport().rank()),
+            None => *self.whole.grid(),
+        }
+    }
+}
+
+impl<L: Lattice, T: Real, C, H, S: Stored<T>> Deref for Ranked<L, T, C, H, S> {
+    type Target = Simulation<L, T, C, NoForce, H, S>;
+
+    /// The whole field, as after the last run on every rank.
+    fn deref(&self) -> &Self::Target {
+        &self.whole
+    }
+}
+
+impl<L, T, C, H, S> Stepper for Ranked<L, T, C, H, S>
+where
+    L: Lattice,
+    T: Real,
+    C: Collision<L, T>,
+    H: HaloRule<L, T, S>,
+    S: Stored<T>,
+{
+    fn advance(&mut self, steps: u64) {
+        let Some(slab) = &mut self.slab else {
+            self.whole.run(steps);
+            return;
+        };
+        slab.sim.run(steps);
+        let part = interior_values(slab.sim.populations());
+        let values = slab
+            .slabs
+            .gather_whole(part, slab.sim.halo_mut().transport_mut());
+        load_interior_values(self.whole.populations_mut(), &values);
+        self.whole.set_time(slab.sim.time());
+    }
+
+    fn check_health(
+        &self,
+        mach_limit: f64,
+        flags: Option<&CellFlags>,
+    ) -> Result<HealthReport, HealthError> {
+        self.whole.check_health(mach_limit, flags)
+    }
+
+    fn operator_name(&self) -> &'static str {
+        self.whole.collision().name()
+    }
+}
+
+impl<L, T, C, H, S> OperatorStats for Ranked<L, T, C, H, S>
+where
+    L: Lattice,
+    T: Real,
+    C: Collision<L, T> + OperatorStats,
+    H: HaloRule<L, T, S>,
+    S: Stored<T>,
+{
+    /// Every rank's statistics, merged in rank order (on every rank: each calls this in turn).
+    fn take_entropic_stats(&self) -> Option<EntropicStats> {
+        let Some(slab) = &self.slab else {
+            return self.whole.collision().take_entropic_stats();
+        };
+        let own = slab.sim.collision().take_entropic_stats()?;
+        // A handle to this rank's transport (the slab's halo rule holds it).
+        let mut transport = slab.sim.halo().transport().clone();
+        let gathered = transport
+            .gather(stats_values(&own))
+            .map(|parts| parts.concat())
+            .unwrap_or_default();
+        let all = transport.broadcast(gathered);
+        let mut merged = EntropicStats::empty();
+        for part in all.chunks_exact(STATS_VALUES) {
+            merged.merge(&stats_from(part));
+        }
+        Some(merged)
+    }
+
+    fn entropy_limit(&self) -> Option<f64> {
+        self.whole.collision().entropy_limit()
+    }
+}
+
+/// Values in [`stats_values`].
+const STATS_VALUES: usize = 10;
+
+/// `stats` as values for a transport (counts below 2^53 are exact as f64).
+fn stats_values(stats: &EntropicStats) -> Vec<f64> {
+    vec![
+        stats.solved as f64,
+        stats.iterations as f64,
+        stats.max_iterations as f64,
+        stats.no_descent as f64,
+        stats.positivity_limited as f64,
+        stats.unconverged as f64,
+        stats.non_positive as f64,
+        stats.entropy_limited as f64,
+        stats.alpha_min,
+        stats.alpha_max,
+    ]
+}
+
+/// The statistics [`stats_values`] gave.
+fn stats_from(v: &[f64]) -> EntropicStats {
+    EntropicStats {
+        solved: v[0] as u64,
+        iterations: v[1] as u64,
+        max_iterations: v[2] as u64,
+        no_descent: v[3] as u64,
+        positivity_limited: v[4] as u64,
+        unconverged: v[5] as u64,
+        non_positive: v[6] as u64,
+        entropy_limited: v[7] as u64,
+        alpha_min: v[8],
+        alpha_max: v[9],
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use lbm_boundaries::Face;
+    use lbm_core::{Bgk, D2Q9, Grid};
+    use lbm_mpi::Threads;
+
+    /// On two ranks each steps half the cavity, and the whole field it sees after a run is the
+    /// one-rank field bit for bit.
+    #[test]
+    fn each_rank_steps_its_slab_and_sees_the_whole_field() {
+        let grid = Grid::new_2d(12, 10).unwrap();
+        let sides = DomainSides::closed_box().with_wall(Face::YMax, [0.1, 0.0, 0.0]);
+        let setup = || {
+            Simulation::<D2Q9, f64, _>::new(grid, Bgk::new(0.6).unwrap()).with_halo(sides.clone())
+        };
+        let mut one = Ranked::new(setup(), &sides, &Ranks::one()).unwrap();
+        one.advance(37);
+        assert_eq!(one.stepped_grid(), grid);
+        let expected = interior_values(one.populations());
+        std::thread::scope(|s| {
+            for t in Threads::world(2) {
+                let (setup, sides, expected) = (&setup, &sides, &expected);
+                s.spawn(move || {
+                    let mut ranked = Ranked::new(setup(), sides, &Ranks::of(t)).unwrap();
+                    // Cut across x, the longer axis.
+                    assert_eq!(ranked.stepped_grid(), Grid::new_2d(6, 10).unwrap());
+                    ranked.advance(37);
+                    assert_eq!(ranked.time(), 37);
+                    assert_eq!(&interior_values(ranked.populations()), expected);
+                });
+            }
+        });
+    }
+}

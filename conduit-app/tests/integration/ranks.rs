@@ -1,0 +1,179 @@
+//! The decomposed validation cases give the one-rank result bit for bit: Taylor-Green (D2Q9 and
+//! D3Q19, both streaming schemes, an entropic operator with its statistics) and the cavity to its
+//! steady state, on 2, 3 and 4 ranks run as threads of this process (lbm-mpi's `Threads`; under
+//! MPI the same code runs with `mpi::World`, checked by `.ci/run` with `mpirun`).
+
+use conduit_app::dispatch::{LatticeArg, OperatorArg, OperatorSpec, PrecisionArg, StorageArg};
+use conduit_app::ranks::Ranks;
+use conduit_app::report::Report;
+use conduit_app::validate::cavity::{self, Cavity};
+use conduit_app::validate::taylor_green::{TaylorGreen, TgRun};
+use lbm_core::{Kernel, Streaming};
+use lbm_mpi::Threads;
+
+/// `job(ranks)` on `count` ranks, one thread each, results in rank order.
+fn on_ranks<R: Send>(count: usize, job: impl Fn(Ranks) -> R + Sync) -> Vec<R> {
+    std::thread::scope(|s| {
+        let handles: Vec<_> = Threads::world(count)
+            .into_iter()
+            .map(|t| {
+                let job = &job;
+                s.spawn(move || job(Ranks::of(t)))
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    })
+}
+
+/// What a Taylor-Green run reports, timing left out, as JSON (NaN and bits kept exact by
+/// comparing the values' bit patterns).
+fn tg_result(run: &TgRun) -> (usize, u64, u64, u64, String, String) {
+    (
+        run.n,
+        run.steps,
+        run.l2_velocity.to_bits(),
+        run.decay_rate_ratio.to_bits(),
+        format!("{:?}", run.failure),
+        format!("{:?}", run.entropic),
+    )
+}
+
+fn taylor_green(
+    lattice: LatticeArg,
+    n: usize,
+    operator: OperatorArg,
+    streaming: Streaming,
+    ranks: Ranks,
+) -> TgRun {
+    let job = TaylorGreen {
+        n,
+        kernel: Kernel::Simd,
+        streaming,
+        steps: Some(120),
+        storage: StorageArg::F64,
+        ranks,
+    };
+    job.run_with(lattice, PrecisionArg::F64, OperatorSpec::new(operator, 0.8))
+        .unwrap()
+}
+
+#[test]
+fn taylor_green_on_slabs_reports_what_one_rank_reports() {
+    let cases = [
+        (
+            LatticeArg::D2q9,
+            24,
+            OperatorArg::Bgk,
+            Streaming::TwoLattice,
+        ),
+        (LatticeArg::D2q9, 24, OperatorArg::Bgk, Streaming::InPlace),
+        (
+            LatticeArg::D2q9,
+            20,
+            OperatorArg::Entropic,
+            Streaming::InPlace,
+        ),
+        (LatticeArg::D3q19, 10, OperatorArg::Trt, Streaming::InPlace),
+    ];
+    for (lattice, n, operator, streaming) in cases {
+        let one = tg_result(&taylor_green(lattice, n, operator, streaming, Ranks::one()));
+        assert!(f64::from_bits(one.2).is_finite(), "{one:?}");
+        if operator == OperatorArg::Entropic {
+            assert!(one.5.contains("solved"), "statistics kept: {}", one.5);
+        }
+        for count in 2..=4 {
+            for run in on_ranks(count, |ranks| {
+                tg_result(&taylor_green(lattice, n, operator, streaming, ranks))
+            }) {
+                assert_eq!(
+                    run, one,
+                    "{lattice:?} {operator:?} {streaming:?}, {count} ranks"
+                );
+            }
+        }
+    }
+}
+
+/// A cavity report without what timing and the rank count change.
+fn cavity_result(mut report: Report) -> serde_json::Value {
+    report.wall_seconds = 0.0;
+    report.mlups = 0.0;
+    let mut value = serde_json::to_value(&report).unwrap();
+    value["details"]
+        .as_object_mut()
+        .expect("details")
+        .remove("ranks");
+    value
+}
+
+#[test]
+fn the_cavity_on_slabs_reaches_the_steady_state_one_rank_reaches() {
+    let run = |ranks| {
+        let job = Cavity {
+            n: 17,
+            re: 100.0,
+            kernel: Kernel::Simd,
+            streaming: Streaming::Auto,
+            out: None,
+            u_lid: cavity::U_LID,
+            steps: None,
+            max_steps: None,
+            storage: StorageArg::F64,
+            ranks,
+        };
+        let spec = OperatorSpec::new(OperatorArg::Bgk, cavity::tau_for(100.0, 17));
+        cavity_result(job.run_with(PrecisionArg::F64, spec).unwrap())
+    };
+    let one = run(Ranks::one());
+    assert_eq!(one["details"]["steady"], true, "{one}");
+    for count in [2, 3, 4] {
+        for report in on_ranks(count, run) {
+            assert_eq!(report, one, "{count} ranks");
+        }
+    }
+}
+
+#[test]
+fn reduced_storage_and_too_many_ranks_are_refused_by_name() {
+    let errors = on_ranks(2, |ranks| {
+        let job = TaylorGreen {
+            n: 16,
+            kernel: Kernel::Simd,
+            streaming: Streaming::Auto,
+            steps: Some(10),
+            storage: StorageArg::F32,
+            ranks,
+        };
+        let spec = OperatorSpec::new(OperatorArg::Bgk, 0.8);
+        job.run_with(LatticeArg::D2q9, PrecisionArg::F64, spec)
+            .unwrap_err()
+            .to_string()
+    });
+    for e in errors {
+        assert!(
+            e.contains("--storage = f32") && e.contains("2 ranks"),
+            "{e}"
+        );
+    }
+    let errors = on_ranks(3, |ranks| {
+        let job = Cavity {
+            n: 2,
+            re: 100.0,
+            kernel: Kernel::Simd,
+            streaming: Streaming::Auto,
+            out: None,
+            u_lid: cavity::U_LID,
+            steps: Some(10),
+            max_steps: None,
+            storage: StorageArg::F64,
+            ranks,
+        };
+        let spec = OperatorSpec::new(OperatorArg::Bgk, 0.8);
+        job.run_with(PrecisionArg::F64, spec)
+            .unwrap_err()
+            .to_string()
+    });
+    for e in errors {
+        assert!(e.contains("ranks = 3 is out of range: 1 to 2"), "{e}");
+    }
+}
