@@ -13,6 +13,7 @@ use lbm_boundaries::{DomainSides, Face};
 use lbm_core::{Collision, Grid, Kernel, Lattice, Real, Simulation};
 use serde_json::json;
 
+use super::Stepper;
 use super::ranked::Ranked;
 use super::{OperatorArgs, blank_report, check_grid_memory_streaming, check_n, run_to_steady};
 use crate::dispatch::{
@@ -289,6 +290,7 @@ impl<L: Lattice, T: Real, C: Collision<L, T> + Clone + OperatorStats> lbm_core::
             Some(steps) => {
                 let before = steps.saturating_sub(500);
                 let timed = super::run_checked(&mut sim, before, None);
+                sim.sync();
                 if let Some(e) = timed.failure {
                     super::Steady {
                         steps: timed.steps,

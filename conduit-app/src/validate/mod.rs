@@ -81,10 +81,14 @@ pub trait Stepper {
     /// Runs `steps` steps.
     fn advance(&mut self, steps: u64);
 
+    /// Makes the whole field readable after a run (a decomposed flow gathers it from the
+    /// ranks; every rank must call this at the same point).
+    fn sync(&mut self) {}
+
     /// Checks for NaN, non-positive density and Mach >= `mach_limit` over the fluid cells of
-    /// `flags`, or every cell.
+    /// `flags`, or every cell (on every rank: each calls this at the same point).
     fn check_health(
-        &self,
+        &mut self,
         mach_limit: f64,
         flags: Option<&lbm_core::CellFlags>,
     ) -> Result<lbm_core::HealthReport, HealthError>;
@@ -107,7 +111,7 @@ where
     }
 
     fn check_health(
-        &self,
+        &mut self,
         mach_limit: f64,
         flags: Option<&lbm_core::CellFlags>,
     ) -> Result<lbm_core::HealthReport, HealthError> {
@@ -210,6 +214,7 @@ pub fn run_to_steady<Sp: Stepper>(
     flags: Option<&lbm_core::CellFlags>,
 ) -> Steady {
     let (mut steps, mut wall, mut residual) = (0u64, 0.0, f64::INFINITY);
+    sim.sync();
     let mut previous = probe(sim);
     let mut failure = None;
     while steps < max_steps {
@@ -220,6 +225,7 @@ pub fn run_to_steady<Sp: Stepper>(
             failure = Some(failure_json(&e, sim.operator_name()));
             break;
         }
+        sim.sync();
         let current = probe(sim);
         let change: f64 = current
             .iter()

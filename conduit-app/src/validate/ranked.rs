@@ -1,12 +1,14 @@
 //! A validation case's flow on one rank or on several: the whole simulation, or this rank's slab
-//! of it (lbm-mpi) with the whole field gathered onto every rank after each run, so that the
-//! case's diagnostics (errors against its reference, its steady-state test, health) read the
-//! same values in the same order as on one rank and every rank takes the same decisions. The
-//! report is then identical, bit for bit, for any number of ranks.
+//! of it (lbm-mpi) with the whole field gathered onto every rank before each diagnostic that
+//! reads it ([`Stepper::sync`]), so that the case's diagnostics (errors against its reference,
+//! its steady-state test) read the same values in the same order as on one rank and every rank
+//! takes the same decisions. The report is then identical, bit for bit, for any number of
+//! ranks.
 //!
-//! The gather costs a copy of the whole field every [`super::HEALTH_INTERVAL`] steps and every
-//! rank holds the whole field: right for validation grids, not for production runs, whose
-//! diagnostics must stay on their slabs.
+//! Health is checked on the slabs and only its verdict and extremes are exchanged (a few
+//! values); a failure gathers the field and reports the failing cell as one rank would. Every
+//! rank holds the whole field and each diagnostic copies it: right for validation grids, not for
+//! production runs.
 
 use std::ops::Deref;
 
@@ -34,6 +36,8 @@ struct Slab<L: Lattice, T: Real, C> {
 pub struct Ranked<L: Lattice, T: Real, C, H, S: Stored<T>> {
     whole: Simulation<L, T, C, NoForce, H, S>,
     slab: Option<Slab<L, T, C>>,
+    /// Whether the slabs have run since `whole` was last loaded from them.
+    stale: bool,
 }
 
 impl<L, T, C, H, S> Ranked<L, T, C, H, S>
@@ -54,7 +58,11 @@ where
         ranks: &Ranks,
     ) -> Result<Self> {
         let Some(transport) = ranks.transport() else {
-            return Ok(Self { whole, slab: None });
+            return Ok(Self {
+                whole,
+                slab: None,
+                stale: false,
+            });
         };
         if whole.storage_name() != T::NAME {
             bail!(
@@ -76,6 +84,7 @@ where
         Ok(Self {
             whole,
             slab: Some(Slab { sim, slabs }),
+            stale: false,
         })
     }
 }
@@ -96,7 +105,15 @@ impl<L: Lattice, T: Real, C, H, S: Stored<T>> Deref for Ranked<L, T, C, H, S> {
     type Target = Simulation<L, T, C, NoForce, H, S>;
 
     /// The whole field, as after the last run on every rank.
+    ///
+    /// # Panics
+    /// If the slabs ran since the last [`Stepper::sync`] (a case that reads the field without
+    /// syncing it first would read an old one on several ranks).
     fn deref(&self) -> &Self::Target {
+        assert!(
+            !self.stale,
+            "Ranked: sync() before reading the whole field after a run"
+        );
         &self.whole
     }
 }
@@ -110,25 +127,63 @@ where
     S: Stored<T>,
 {
     fn advance(&mut self, steps: u64) {
-        let Some(slab) = &mut self.slab else {
-            self.whole.run(steps);
+        match &mut self.slab {
+            None => self.whole.run(steps),
+            Some(slab) => {
+                slab.sim.run(steps);
+                self.stale = true;
+            }
+        }
+    }
+
+    fn sync(&mut self) {
+        let Some(slab) = self.slab.as_mut().filter(|_| self.stale) else {
             return;
         };
-        slab.sim.run(steps);
         let part = interior_values(slab.sim.populations());
         let values = slab
             .slabs
             .gather_whole(part, slab.sim.halo_mut().transport_mut());
         load_interior_values(self.whole.populations_mut(), &values);
         self.whole.set_time(slab.sim.time());
+        self.stale = false;
     }
 
     fn check_health(
-        &self,
+        &mut self,
         mach_limit: f64,
         flags: Option<&CellFlags>,
     ) -> Result<HealthReport, HealthError> {
-        self.whole.check_health(mach_limit, flags)
+        let Some(slab) = self.slab.as_mut().filter(|_| flags.is_none()) else {
+            // Flags describe the whole grid: checked there.
+            self.sync();
+            return self.whole.check_health(mach_limit, flags);
+        };
+        let own = match slab.sim.health(mach_limit) {
+            Ok(r) => vec![1.0, r.min_density, r.max_density, r.max_mach],
+            Err(_) => vec![0.0; 4],
+        };
+        let transport = slab.sim.halo_mut().transport_mut();
+        let gathered = transport
+            .gather(own)
+            .map(|p| p.concat())
+            .unwrap_or_default();
+        let all = transport.broadcast(gathered);
+        if all.chunks_exact(4).any(|r| r[0] == 0.0) {
+            // The failure as one rank names it: its first failing cell in the whole field.
+            self.sync();
+            return self.whole.check_health(mach_limit, None);
+        }
+        // Extremes over the slabs are the extremes over the whole field, exactly.
+        let ranks = all.chunks_exact(4);
+        Ok(HealthReport {
+            min_density: ranks.clone().map(|r| r[1]).fold(f64::INFINITY, f64::min),
+            max_density: ranks
+                .clone()
+                .map(|r| r[2])
+                .fold(f64::NEG_INFINITY, f64::max),
+            max_mach: ranks.map(|r| r[3]).fold(0.0, f64::max),
+        })
     }
 
     fn operator_name(&self) -> &'static str {
@@ -232,7 +287,10 @@ mod tests {
                     // Cut across x, the longer axis.
                     assert_eq!(ranked.stepped_grid(), Grid::new_2d(6, 10).unwrap());
                     ranked.advance(37);
+                    let health = ranked.check_health(0.5, None).unwrap();
+                    ranked.sync();
                     assert_eq!(ranked.time(), 37);
+                    assert_eq!(Ok(health), ranked.whole.health(0.5));
                     assert_eq!(&interior_values(ranked.populations()), expected);
                 });
             }

@@ -11,6 +11,7 @@ use anyhow::{Result, bail};
 use lbm_core::{Collision, Grid, Kernel, Lattice, Real, Simulation};
 use serde_json::json;
 
+use super::Stepper;
 use super::ranked::Ranked;
 use super::{
     OperatorArgs, blank_report, check_grid_memory_streaming, check_n, entropic_json, failure_json,
@@ -152,6 +153,7 @@ impl<L: Lattice, T: Real, C: Collision<L, T> + Clone + OperatorStats> lbm_core::
             .steps
             .unwrap_or_else(|| (1.0 / (2.0 * nu * k * k)).round() as u64);
         let timed = run_checked(&mut sim, steps, None);
+        sim.sync();
         let t = timed.steps as f64;
         let g = *sim.grid();
         let (mut num, mut den) = (0.0, 0.0);

@@ -45,6 +45,17 @@ fn taylor_green(
     streaming: Streaming,
     ranks: Ranks,
 ) -> TgRun {
+    taylor_green_at(lattice, n, operator, streaming, 0.8, ranks)
+}
+
+fn taylor_green_at(
+    lattice: LatticeArg,
+    n: usize,
+    operator: OperatorArg,
+    streaming: Streaming,
+    tau: f64,
+    ranks: Ranks,
+) -> TgRun {
     let job = TaylorGreen {
         n,
         kernel: Kernel::Simd,
@@ -53,8 +64,37 @@ fn taylor_green(
         storage: StorageArg::F64,
         ranks,
     };
-    job.run_with(lattice, PrecisionArg::F64, OperatorSpec::new(operator, 0.8))
+    job.run_with(lattice, PrecisionArg::F64, OperatorSpec::new(operator, tau))
         .unwrap()
+}
+
+/// A run that leaves the model's range (the vortex at N = 4 starts at Mach 0.55 and barely
+/// decays at tau = 0.5001) fails at the same check with the same failing cell on any number of
+/// ranks: the slabs agree that one failed, and the whole field names the cell.
+#[test]
+fn a_failure_on_slabs_is_the_one_rank_failure() {
+    let run = |ranks| {
+        let tg = taylor_green_at(
+            LatticeArg::D2q9,
+            4,
+            OperatorArg::Bgk,
+            Streaming::InPlace,
+            0.5001,
+            ranks,
+        );
+        tg_result(&tg)
+    };
+    let one = run(Ranks::one());
+    assert!(
+        one.4.contains("local Mach number"),
+        "a health failure: {}",
+        one.4
+    );
+    for count in [2, 4] {
+        for got in on_ranks(count, run) {
+            assert_eq!(got, one, "{count} ranks");
+        }
+    }
 }
 
 #[test]
