@@ -28,6 +28,28 @@ pub trait Transport: Send + Sync {
 
     /// Rank 0's `values` on every rank (what the other ranks pass is ignored).
     fn broadcast(&mut self, values: Vec<f64>) -> Vec<f64>;
+
+    /// Every rank's `values` on every rank, in rank order (a gather, then a broadcast).
+    fn all_gather(&mut self, values: Vec<f64>) -> Vec<Vec<f64>> {
+        // Rank 0 sends the parts' lengths first, then their values.
+        let flat = self
+            .gather(values)
+            .map(|parts| {
+                let lengths = parts.iter().map(|p| p.len() as f64);
+                lengths.chain(parts.concat()).collect()
+            })
+            .unwrap_or_default();
+        let flat = self.broadcast(flat);
+        let (lengths, mut rest) = flat.split_at(self.size());
+        lengths
+            .iter()
+            .map(|&len| {
+                let (part, tail) = rest.split_at(len as usize);
+                rest = tail;
+                part.to_vec()
+            })
+            .collect()
+    }
 }
 
 impl<X: Transport + ?Sized> Transport for Box<X> {
@@ -235,9 +257,14 @@ impl Transport for Threads {
 mod tests {
     use super::*;
 
+    /// Parts of different lengths for the all-gather: rank r sends r + 1 values.
+    fn t_rank_len(r: f64) -> usize {
+        r as usize + 1
+    }
+
     /// Each rank gets its low neighbour's message for it from the low side and its high
     /// neighbour's from the high side, for 1, 2 and 5 ranks; the gather is in rank order; a
-    /// broadcast gives every rank rank 0's values.
+    /// broadcast gives every rank rank 0's values, an all-gather every rank's.
     #[test]
     fn neighbours_receive_what_was_sent_towards_them() {
         for size in [1, 2, 5] {
@@ -251,6 +278,11 @@ mod tests {
                             let gathered = t.gather(vec![r]);
                             let mut shared = Shared::new(t);
                             let broadcast = shared.clone().broadcast(vec![r + 10.0]);
+                            let everyone = shared.all_gather(vec![r; t_rank_len(r)]);
+                            let expected: Vec<Vec<f64>> = (0..size)
+                                .map(|k| vec![k as f64; t_rank_len(k as f64)])
+                                .collect();
+                            assert_eq!(everyone, expected, "all_gather, {size} ranks");
                             let again = shared.gather(vec![r]);
                             assert_eq!(again, gathered, "a shared handle gathers alike");
                             (shared.rank(), got, gathered, broadcast)

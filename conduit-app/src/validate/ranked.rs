@@ -32,7 +32,7 @@ struct Slab<L: Lattice, T: Real, C> {
 }
 
 /// The flow a case steps: `whole` holds the whole field on every rank; with several ranks it
-/// is never stepped itself but loaded from the slabs after each run.
+/// is never stepped itself but loaded from the slabs at each [`Stepper::sync`].
 pub struct Ranked<L: Lattice, T: Real, C, H, S: Stored<T>> {
     whole: Simulation<L, T, C, NoForce, H, S>,
     slab: Option<Slab<L, T, C>>,
@@ -207,14 +207,9 @@ where
         let own = slab.sim.collision().take_entropic_stats()?;
         // A handle to this rank's transport (the slab's halo rule holds it).
         let mut transport = slab.sim.halo().transport().clone();
-        let gathered = transport
-            .gather(stats_values(&own))
-            .map(|parts| parts.concat())
-            .unwrap_or_default();
-        let all = transport.broadcast(gathered);
         let mut merged = EntropicStats::empty();
-        for part in all.chunks_exact(STATS_VALUES) {
-            merged.merge(&stats_from(part));
+        for part in transport.all_gather(stats_values(&own)) {
+            merged.merge(&stats_from(&part));
         }
         Some(merged)
     }
@@ -223,9 +218,6 @@ where
         self.whole.collision().entropy_limit()
     }
 }
-
-/// Values in [`stats_values`].
-const STATS_VALUES: usize = 10;
 
 /// `stats` as values for a transport (counts below 2^53 are exact as f64).
 fn stats_values(stats: &EntropicStats) -> Vec<f64> {
