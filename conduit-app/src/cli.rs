@@ -28,8 +28,8 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Run a validation case against its analytical or published reference (under `mpirun -n
-    /// K`, built with `--features mpi`, `taylor-green` and `cavity` cut into K slabs, with the
-    /// same report as on one rank).
+    /// K`, built with `--features mpi`, `taylor-green`, `cavity`, `couette` and `shear-layer` cut
+    /// into K slabs, with the same report as on one rank).
     #[command(subcommand)]
     Validate(validate::Case),
     /// Run the bare stream-collide kernel on a periodic box and report MLUPS (under `mpirun -n K`,
@@ -52,14 +52,17 @@ pub fn execute(cli: &Cli) -> Result<Report> {
         Command::Bench(a) => a.scene.is_none(),
         Command::Validate(case) => matches!(
             case,
-            validate::Case::TaylorGreen(_) | validate::Case::Cavity(_)
+            validate::Case::TaylorGreen(_)
+                | validate::Case::Cavity(_)
+                | validate::Case::Couette(_)
+                | validate::Case::ShearLayer(_)
         ),
         _ => false,
     };
     let ranks = crate::ranks::count();
     if ranks > 1 && !decomposed {
         anyhow::bail!(
-            "{ranks} ranks: only `bench` on a box, `validate taylor-green` and `validate cavity` run on several MPI ranks yet (run this with mpirun -n 1, or without mpirun)"
+            "{ranks} ranks: only `bench` on a box and `validate taylor-green`, `cavity`, `couette` and `shear-layer` run on several MPI ranks yet (run this with mpirun -n 1, or without mpirun)"
         );
     }
     match &cli.command {

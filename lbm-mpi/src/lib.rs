@@ -17,8 +17,8 @@
 //! can have it on every rank: [`Slabs::gather_whole`] gathers the slabs on rank 0 in rank order
 //! and broadcasts the assembled field, and [`load_interior_values`] loads it into a whole-domain
 //! [`lbm_core::Populations`]; [`Shared`] lets successive runs and gathers use one rank's
-//! transport in turn. The conduit application's Taylor-Green and cavity validations run this way
-//! under `mpirun`, with the one-rank report bit for bit.
+//! transport in turn. The conduit application's Taylor-Green, cavity, Couette and shear-layer
+//! validations run this way under `mpirun`, with the one-rank report bit for bit.
 //!
 //! Not yet here (issue 22): cuts across several axes at once (blocks), sides other than
 //! periodic and walls normal to an uncut axis (an inlet across the cut), the exchange overlapped

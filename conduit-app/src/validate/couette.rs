@@ -10,6 +10,7 @@ use lbm_boundaries::{DomainSides, Face};
 use lbm_core::{Collision, Grid, Kernel, Lattice, Real, Simulation};
 use serde_json::json;
 
+use super::ranked::Ranked;
 use super::{
     OperatorArgs, blank_report, check_grid_memory_streaming, check_n, relative_l2, run_to_steady,
 };
@@ -31,6 +32,8 @@ pub struct Couette {
     pub kernel: Kernel,
     /// Two-lattice or in-place streaming.
     pub streaming: lbm_core::Streaming,
+    /// The ranks the channel is cut across (one slab each; the report is the same for any count).
+    pub ranks: crate::ranks::Ranks,
 }
 
 impl Couette {
@@ -55,11 +58,12 @@ impl Job for Couette {
         let sides = DomainSides::periodic()
             .with_wall(Face::YMin, [T::zero(); 3])
             .with_wall(Face::YMax, [T::c(U_WALL), T::zero(), T::zero()]);
-        let mut sim = Simulation::new(Grid::new_2d(NX, h)?, collision)
-            .with_halo(sides)
+        let sim = Simulation::new(Grid::new_2d(NX, h)?, collision)
+            .with_halo(sides.clone())
             .with_kernel(self.kernel)
             .with_streaming(self.streaming);
-        let profile = |sim: &Simulation<L, T, C, lbm_core::NoForce, DomainSides<T>>| -> Vec<f64> {
+        let mut sim = Ranked::new(sim, &sides, &self.ranks)?;
+        let profile = |sim: &Ranked<L, T, C, DomainSides<T>, T>| -> Vec<f64> {
             (0..h)
                 .map(|y| sim.macroscopic(NX / 2, y, 0).1[0].f64())
                 .collect()
@@ -132,6 +136,11 @@ pub fn execute(a: &Args) -> Result<Report> {
         n: a.n,
         kernel: a.op.kernel.into(),
         streaming: a.op.streaming.into(),
+        ranks: crate::ranks::Ranks::world(),
     };
-    a.op.finish(dispatch_2d(a.op.precision, sp, job)?, LatticeArg::D2q9)
+    let ranks = job.ranks.count();
+    let mut report =
+        a.op.finish(dispatch_2d(a.op.precision, sp, job)?, LatticeArg::D2q9)?;
+    report.details["ranks"] = ranks.into();
+    Ok(report)
 }

@@ -12,9 +12,10 @@ use anyhow::Result;
 use lbm_core::{Collision, Grid, Kernel, Lattice, Real, Simulation};
 use serde_json::json;
 
+use super::ranked::Ranked;
 use super::{
-    OperatorArgs, blank_report, check_grid_memory_streaming, check_n, entropic_json, failure_json,
-    run_checked,
+    OperatorArgs, Stepper, blank_report, check_grid_memory_streaming, check_n, entropic_json,
+    failure_json, run_checked,
 };
 use crate::dispatch::{
     Job, LatticeArg, OperatorArg, OperatorSpec, OperatorStats, PrecisionArg, dispatch_2d,
@@ -25,7 +26,7 @@ use crate::report::Report;
 pub const REFERENCE: &str = "double periodic shear layer (Minion & Brown 1997, J. Comput. Phys. 138:734; entropic LBM stability: Karlin, Boesch & Chikatamarla 2014, Phys. Rev. E 90:031302); stable means no NaN, rho > 0, Ma < 0.5 throughout";
 
 /// Shear-layer parameters.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub struct ShearLayer {
     /// Cells per side.
     pub n: usize,
@@ -43,6 +44,8 @@ pub struct ShearLayer {
     pub kernel: Kernel,
     /// Two-lattice or in-place streaming.
     pub streaming: lbm_core::Streaming,
+    /// The ranks the box is cut across (one slab each; the report is the same for any count).
+    pub ranks: crate::ranks::Ranks,
 }
 
 impl ShearLayer {
@@ -71,7 +74,9 @@ impl ShearLayer {
 }
 
 /// Kinetic energy sum_x rho u^2 / 2 over the grid.
-fn kinetic_energy<L: Lattice, T: Real, C: Collision<L, T>>(sim: &Simulation<L, T, C>) -> f64 {
+fn kinetic_energy<L: Lattice, T: Real, C: Collision<L, T>>(
+    sim: &Simulation<L, T, C, lbm_core::NoForce, lbm_core::Periodic>,
+) -> f64 {
     let g = *sim.grid();
     let mut e = 0.0;
     for y in 0..g.ny() {
@@ -107,10 +112,13 @@ impl Job for ShearLayer {
             let [u, v] = self.velocity(x, y);
             (T::one(), [T::c(u), T::c(v), T::zero()])
         });
+        let sides = lbm_boundaries::DomainSides::periodic();
+        let mut sim = Ranked::new(sim, &sides, &self.ranks)?;
         let e0 = kinetic_energy(&sim);
-        let _ = sim.collision().take_entropic_stats();
+        let _ = sim.take_entropic_stats();
         let steps = self.steps();
         let timed = run_checked(&mut sim, steps, None);
+        sim.sync();
         let stable = timed.failure.is_none();
         let ratio = if stable {
             kinetic_energy(&sim) / e0
@@ -136,7 +144,7 @@ impl Job for ShearLayer {
             "diverged_at_step": timed.failure.as_ref().map(|e| e.step),
             "health_failure": timed.failure.as_ref().map(|e| failure_json(e, sim.collision().name())),
         });
-        if let Some(stats) = entropic_json(sim.collision(), timed.steps, (n * n) as u64) {
+        if let Some(stats) = entropic_json(&sim, timed.steps, (n * n) as u64) {
             details["entropic"] = stats;
         }
         report.details = details;
@@ -222,10 +230,14 @@ pub fn execute(a: &Args) -> Result<Report> {
         periods: a.periods,
         kernel: op.kernel.into(),
         streaming: op.streaming.into(),
+        ranks: crate::ranks::Ranks::world(),
     };
+    let ranks = job.ranks.count();
     let sp = op.spec(
         job.tau(),
         "--re with --n and --u0 (lower --re or refine the grid)",
     )?;
-    op.finish(dispatch_2d(op.precision, sp, job)?, LatticeArg::D2q9)
+    let mut report = op.finish(dispatch_2d(op.precision, sp, job)?, LatticeArg::D2q9)?;
+    report.details["ranks"] = ranks.into();
+    Ok(report)
 }

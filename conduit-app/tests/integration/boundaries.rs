@@ -22,6 +22,7 @@ fn couette_matches_the_linear_profile() {
             n: 32,
             kernel: Kernel::Simd,
             streaming: Default::default(),
+            ranks: conduit_app::ranks::Ranks::one(),
         })
         .run_with(PrecisionArg::F64, spec(op, tau))
         .unwrap();

@@ -63,6 +63,7 @@ fn shear_layer(op: OperatorArg, re: f64) -> conduit_app::report::Report {
         periods: 4.0,
         kernel: Kernel::Simd,
         streaming: Default::default(),
+        ranks: Ranks::one(),
     };
     let mut spec = OperatorSpec::new(op, job.tau());
     spec.threshold = lbm_entropic::DEFAULT_THRESHOLD;

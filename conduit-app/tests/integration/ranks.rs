@@ -1,7 +1,8 @@
 //! The decomposed validation cases give the one-rank result bit for bit: Taylor-Green (D2Q9 and
-//! D3Q19, both streaming schemes, an entropic operator with its statistics) and the cavity to its
-//! steady state, on 2, 3 and 4 ranks run as threads of this process (lbm-mpi's `Threads`; under
-//! MPI the same code runs with `mpi::World`, checked by `.ci/run` with `mpirun`).
+//! D3Q19, both streaming schemes, an entropic operator with its statistics), the cavity to its
+//! steady state, Couette and the double shear layer, on 2, 3 and 4 ranks run as threads of this
+//! process (lbm-mpi's `Threads`; under MPI the same code runs with `mpi::World`, checked by
+//! `.ci/run` with `mpirun`).
 
 use conduit_app::dispatch::{LatticeArg, OperatorArg, OperatorSpec, PrecisionArg, StorageArg};
 use conduit_app::ranks::Ranks;
@@ -134,7 +135,7 @@ fn taylor_green_on_slabs_reports_what_one_rank_reports() {
     }
 }
 
-/// A cavity report without what timing and the rank count change.
+/// A report without what timing and the rank count change.
 fn cavity_result(mut report: Report) -> serde_json::Value {
     report.wall_seconds = 0.0;
     report.mlups = 0.0;
@@ -215,5 +216,54 @@ fn reduced_storage_and_too_many_ranks_are_refused_by_name() {
     });
     for e in errors {
         assert!(e.contains("ranks = 3 is out of range: 1 to 2"), "{e}");
+    }
+}
+
+#[test]
+fn couette_and_the_shear_layer_on_slabs_report_what_one_rank_reports() {
+    use conduit_app::validate::couette::Couette;
+    use conduit_app::validate::shear_layer::ShearLayer;
+    let couette = |ranks| {
+        let job = Couette {
+            n: 24,
+            kernel: Kernel::Simd,
+            streaming: Streaming::InPlace,
+            ranks,
+        };
+        let spec = OperatorSpec::new(OperatorArg::Trt, 0.9);
+        cavity_result(job.run_with(PrecisionArg::F64, spec).unwrap())
+    };
+    // The double shear layer at Re 30000 on 32^2: only the entropic operator holds it.
+    let shear = |ranks| {
+        let job = ShearLayer {
+            n: 32,
+            re: 30000.0,
+            kappa: 80.0,
+            delta: 0.05,
+            u0: 0.04,
+            periods: 0.5,
+            kernel: Kernel::Simd,
+            streaming: Streaming::TwoLattice,
+            ranks,
+        };
+        let mut spec = OperatorSpec::new(OperatorArg::Entropic, job.tau());
+        spec.threshold = lbm_entropic::DEFAULT_THRESHOLD;
+        cavity_result(job.run_with(PrecisionArg::F64, spec).unwrap())
+    };
+    let one = (couette(Ranks::one()), shear(Ranks::one()));
+    assert!(
+        one.0["error"]["l2_velocity"].as_f64() < Some(1e-6),
+        "{}",
+        one.0
+    );
+    assert!(
+        one.1["details"]["entropic"]["solved"].as_u64() > Some(0),
+        "{}",
+        one.1
+    );
+    for count in [2, 4] {
+        for got in on_ranks(count, |ranks| (couette(ranks.clone()), shear(ranks))) {
+            assert_eq!(got, one, "{count} ranks");
+        }
     }
 }
