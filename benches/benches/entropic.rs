@@ -23,6 +23,7 @@ fn case(n: usize) -> ShearLayer {
         periods: 4.0,
         kernel: Kernel::Simd,
         streaming: Default::default(),
+        ranks: conduit_app::ranks::Ranks::one(),
     }
 }
 
