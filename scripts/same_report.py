@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Checks that `conduit --json` reports are the same, bit for bit, apart from what timing and
 the machine's layout change (wall_seconds, mlups, threads, ranks, exchange_seconds_per_step,
-at any depth).
+phase_seconds, and a run's identity run_id, at any depth).
 
     python3 scripts/same_report.py one-rank.json two-ranks.json four-ranks.json
 
@@ -13,7 +13,15 @@ with round-trip precision).
 import json
 import sys
 
-VARYING = {"wall_seconds", "mlups", "threads", "ranks", "exchange_seconds_per_step"}
+VARYING = {
+    "wall_seconds",
+    "mlups",
+    "threads",
+    "ranks",
+    "exchange_seconds_per_step",
+    "phase_seconds",
+    "run_id",
+}
 
 
 def differences(a, b, path=""):

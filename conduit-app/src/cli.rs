@@ -50,6 +50,7 @@ pub enum Command {
 pub fn execute(cli: &Cli) -> Result<Report> {
     let decomposed = match &cli.command {
         Command::Bench(a) => a.scene.is_none(),
+        Command::Run(_) | Command::Resume(_) => true,
         Command::Validate(case) => matches!(
             case,
             validate::Case::TaylorGreen(_)
@@ -62,7 +63,7 @@ pub fn execute(cli: &Cli) -> Result<Report> {
     let ranks = crate::ranks::count();
     if ranks > 1 && !decomposed {
         anyhow::bail!(
-            "{ranks} ranks: only `bench` on a box and `validate taylor-green`, `cavity`, `couette` and `shear-layer` run on several MPI ranks yet (run this with mpirun -n 1, or without mpirun)"
+            "{ranks} ranks: only `run`, `resume`, `bench` on a box and `validate taylor-green`, `cavity`, `couette` and `shear-layer` run on several MPI ranks yet (run this with mpirun -n 1, or without mpirun)"
         );
     }
     match &cli.command {

@@ -67,4 +67,15 @@ impl Ranks {
     pub fn transport(&self) -> Option<Shared> {
         self.0.clone()
     }
+
+    /// Whether `here` holds on any rank (every rank calls this at the same point).
+    pub fn any(&self, here: bool) -> bool {
+        match self.transport() {
+            None => here,
+            Some(mut t) => t
+                .all_gather(vec![f64::from(u8::from(here))])
+                .iter()
+                .any(|v| v == &[1.0]),
+        }
+    }
 }

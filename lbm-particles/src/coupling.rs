@@ -115,6 +115,157 @@ pub struct DiskCoupling {
     mean_forces: Vec<[f64; 2]>,
     mean_torques: Vec<f64>,
     first: bool,
+    /// The columns this coupling's populations hold (a slab of a decomposed grid); `None`: the
+    /// whole grid. A rank's own layout, not part of the state.
+    #[cfg_attr(feature = "serde", serde(skip))]
+    columns: Option<Columns>,
+    /// What the cells of this step added so far, before [`DiskCoupling::finish`] adds it up.
+    #[cfg_attr(feature = "serde", serde(skip))]
+    tally: Tally,
+}
+
+/// A slab of whole columns `start..start + width` of the grid: the interior of the populations
+/// a decomposed coupling works on, with their one-cell halo around it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Columns {
+    /// First column (global x).
+    pub start: usize,
+    /// Number of columns.
+    pub width: usize,
+}
+
+/// Why a coupling cannot work on a slab of columns.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum ColumnsError {
+    /// The columns do not lie inside the grid.
+    OutsideGrid {
+        /// The columns asked for.
+        columns: Columns,
+        /// Columns of the grid.
+        nx: usize,
+    },
+    /// Grad's rule reads the fluid two nodes from the surface, beyond a one-cell halo.
+    GradSurface,
+}
+
+impl std::fmt::Display for ColumnsError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::OutsideGrid { columns, nx } => write!(
+                f,
+                "columns {}..{} are not inside a grid of {nx} columns",
+                columns.start,
+                columns.start + columns.width
+            ),
+            Self::GradSurface => write!(
+                f,
+                "Grad's surface rule reads the fluid two nodes from the surface, beyond the one-cell halo of a slab: use the interpolated or halfway rule on several ranks"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for ColumnsError {}
+
+/// What the cells of one step (of one slab, or of the whole grid) add to the disks' force and
+/// torque, each term with its place in the order the whole grid adds them up: the tallies of
+/// all slabs, merged by [`DiskCoupling::finish`], give the whole grid's sums bit for bit.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Tally {
+    first: bool,
+    /// Momentum of covered and uncovered cells: order, disk, momentum, its torque.
+    momenta: Vec<MomentumTerm>,
+    /// Bounce-back links: order, disk, exchanged momentum and the uniform pressure's share.
+    links: Vec<LinkTerm>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct MomentumTerm {
+    order: u64,
+    disk: usize,
+    momentum: [f64; 2],
+    torque: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct LinkTerm {
+    order: u64,
+    disk: usize,
+    momentum: [f64; 2],
+    torque: f64,
+    share: [f64; 2],
+    share_torque: f64,
+    rho: f64,
+}
+
+impl Tally {
+    /// The tally as plain numbers, to send to other ranks (orders and indices below 2^53 are
+    /// exact).
+    pub fn to_values(&self) -> Vec<f64> {
+        let mut v = Vec::with_capacity(3 + 5 * self.momenta.len() + 9 * self.links.len());
+        v.push(if self.first { 1.0 } else { 0.0 });
+        v.push(self.momenta.len() as f64);
+        v.push(self.links.len() as f64);
+        for m in &self.momenta {
+            v.extend([
+                m.order as f64,
+                m.disk as f64,
+                m.momentum[0],
+                m.momentum[1],
+                m.torque,
+            ]);
+        }
+        for l in &self.links {
+            v.extend([
+                l.order as f64,
+                l.disk as f64,
+                l.momentum[0],
+                l.momentum[1],
+                l.torque,
+                l.share[0],
+                l.share[1],
+                l.share_torque,
+                l.rho,
+            ]);
+        }
+        v
+    }
+
+    /// The tally [`Self::to_values`] gave; `None` if `v` is not one.
+    pub fn from_values(v: &[f64]) -> Option<Self> {
+        let (&first, rest) = v.split_first()?;
+        let (&momenta, rest) = rest.split_first()?;
+        let (&links, rest) = rest.split_first()?;
+        let (momenta, links) = (momenta as usize, links as usize);
+        if rest.len() != 5 * momenta + 9 * links {
+            return None;
+        }
+        let (m, l) = rest.split_at(5 * momenta);
+        Some(Self {
+            first: first == 1.0,
+            momenta: m
+                .chunks_exact(5)
+                .map(|c| MomentumTerm {
+                    order: c[0] as u64,
+                    disk: c[1] as usize,
+                    momentum: [c[2], c[3]],
+                    torque: c[4],
+                })
+                .collect(),
+            links: l
+                .chunks_exact(9)
+                .map(|c| LinkTerm {
+                    order: c[0] as u64,
+                    disk: c[1] as usize,
+                    momentum: [c[2], c[3]],
+                    torque: c[4],
+                    share: [c[5], c[6]],
+                    share_torque: c[7],
+                    rho: c[8],
+                })
+                .collect(),
+        })
+    }
 }
 
 impl DiskCoupling {
@@ -137,7 +288,56 @@ impl DiskCoupling {
             mean_forces: vec![[0.0; 2]; n],
             mean_torques: vec![0.0; n],
             first: true,
+            columns: None,
+            tally: Tally::default(),
         }
+    }
+
+    /// Works on the columns `columns` of the grid only: the populations handed over are a slab
+    /// of those columns with a one-cell halo (lbm-mpi's slabs across x). Each slab takes the
+    /// cells and links whose fluid node it holds; the covering is computed for the whole grid
+    /// on every slab, as it depends on the disks only. Before [`Self::prepare`] the halo must
+    /// hold the neighbours' whole edge cells, before [`Self::bounce`] the populations that cross
+    /// into this slab as they are after the neighbours' `prepare`; [`Self::finish`] with every
+    /// slab's [`Self::tally`] then gives every slab the whole grid's forces bit for bit.
+    pub fn with_columns(mut self, columns: Columns) -> Result<Self, ColumnsError> {
+        if columns.width == 0 || columns.start + columns.width > self.nx {
+            return Err(ColumnsError::OutsideGrid {
+                columns,
+                nx: self.nx,
+            });
+        }
+        if matches!(self.surface, SurfaceRule::Grad { .. }) {
+            return Err(ColumnsError::GradSurface);
+        }
+        self.columns = Some(columns);
+        Ok(self)
+    }
+
+    /// The columns this coupling works on (the whole grid unless [`Self::with_columns`]).
+    pub fn columns(&self) -> Columns {
+        self.columns.unwrap_or(Columns {
+            start: 0,
+            width: self.nx,
+        })
+    }
+
+    /// Whether column `x` (global) is one of this coupling's own.
+    fn owns(&self, x: usize) -> bool {
+        let c = self.columns();
+        (c.start..c.start + c.width).contains(&x)
+    }
+
+    /// Halo coordinate (0: the left halo) in the populations of global column `x`, one of the
+    /// own columns or a neighbour of one.
+    fn halo_x(&self, x: usize) -> usize {
+        x + 1 - self.columns().start
+    }
+
+    /// All populations of cell (x, y) (global; an own cell or a halo cell).
+    fn read_cell<T: Real>(&self, f: &Populations<D2Q9, T>, x: usize, y: usize) -> [f64; 9] {
+        let (xt, line) = (self.halo_x(x), f.grid().line(y, 0));
+        std::array::from_fn(|i| f.value_at(i, f.index(i, xt, line)).f64())
     }
 
     /// Selects the momentum-exchange formula.
@@ -219,16 +419,22 @@ impl DiskCoupling {
         self.covered[k].len()
     }
 
-    /// Flags the covered cells `PARTICLE` and the others `FLUID` (for health checks and output).
+    /// Flags the covered cells `PARTICLE` and the others `FLUID` (for health checks and output),
+    /// on `flags` of the whole grid or of this coupling's columns (local x from 0).
     pub fn mark_flags(&self, flags: &mut CellFlags) {
+        let start = if flags.grid().nx() == self.nx {
+            0
+        } else {
+            self.columns().start
+        };
         for y in 0..self.ny {
-            for x in 0..self.nx {
+            for x in start..start + flags.grid().nx() {
                 let kind = if self.is_solid(x, y) {
                     kind::PARTICLE
                 } else {
                     kind::FLUID
                 };
-                flags.set(x, y, 0, kind);
+                flags.set(x - start, y, 0, kind);
             }
         }
     }
@@ -335,23 +541,47 @@ impl DiskCoupling {
         }
     }
 
-    fn add(&mut self, k: usize, at: [f64; 2], momentum: [f64; 2]) {
+    /// Records the momentum a cell at `at` gives to disk `k` (order `order` in the step).
+    fn record(&mut self, order: u64, k: usize, at: [f64; 2], momentum: [f64; 2]) {
         let d = &self.disks[k];
-        self.forces[k][0] += momentum[0];
-        self.forces[k][1] += momentum[1];
-        self.torques[k] += cross([at[0] - d.center[0], at[1] - d.center[1]], momentum);
+        let torque = cross([at[0] - d.center[0], at[1] - d.center[1]], momentum);
+        self.tally.momenta.push(MomentumTerm {
+            order,
+            disk: k,
+            momentum,
+            torque,
+        });
     }
 
-    /// Covering, refill, bounce-back and momentum exchange for one step (D2Q9).
+    /// Covering, refill, bounce-back and momentum exchange for one step (D2Q9): on one grid,
+    /// [`Self::prepare`], [`Self::bounce`] and [`Self::finish`] with this coupling's own tally.
     pub fn apply<T: Real>(&mut self, f: &mut Populations<D2Q9, T>) {
-        assert_eq!((f.grid().nx(), f.grid().ny()), (self.nx, self.ny));
-        let first = self.first;
-        let previous_forces = std::mem::replace(&mut self.forces, vec![[0.0; 2]; self.disks.len()]);
-        let previous_torques = std::mem::replace(&mut self.torques, vec![0.0; self.disks.len()]);
+        self.prepare(f);
+        self.bounce(f);
+        let tally = std::mem::take(&mut self.tally);
+        self.finish([&tally]);
+    }
+
+    /// The first stage of a step: the new covering (of the whole grid), the momentum of the
+    /// own cells that a disk covers or uncovers, and the refill of the uncovered ones.
+    pub fn prepare<T: Real>(&mut self, f: &mut Populations<D2Q9, T>) {
+        let c = self.columns();
+        assert_eq!(
+            (f.grid().nx(), f.grid().ny()),
+            (c.width, self.ny),
+            "the populations are the coupling's columns"
+        );
+        self.tally = Tally {
+            first: self.first,
+            ..Tally::default()
+        };
         let (newly_covered, uncovered) = self.rasterise();
-        for &(c, k) in &newly_covered {
+        for (order, &(c, k)) in newly_covered.iter().enumerate() {
             let (x, y) = (c % self.nx, c / self.nx);
-            let cell = f.cell(x, y, 0).map(|v| v.f64());
+            if !self.owns(x) {
+                continue;
+            }
+            let cell = self.read_cell(f, x, y);
             let (rho, j) = density_momentum::<D2Q9, f64>(&cell);
             let u_s = match self.exchange {
                 Exchange::Ladd => [0.0; 2],
@@ -359,14 +589,18 @@ impl DiskCoupling {
                     self.disks[k as usize].velocity_at(Self::centre(x, y))
                 }
             };
-            self.add(
+            self.record(
+                order as u64,
                 k as usize,
                 Self::centre(x, y),
                 [j[0] - rho * u_s[0], j[1] - rho * u_s[1]],
             );
         }
-        for &(c, k) in &uncovered {
+        for (order, &(c, k)) in uncovered.iter().enumerate() {
             let (x, y) = (c % self.nx, c / self.nx);
+            if !self.owns(x) {
+                continue;
+            }
             let mut sum = 0.0;
             let mut count = 0;
             let centre = self.disks[k as usize].center;
@@ -390,9 +624,8 @@ impl DiskCoupling {
                             along = Some((cosine, nx as usize, ny as usize));
                         }
                     }
-                    sum += f
-                        .cell(nx as usize, ny as usize, 0)
-                        .map(|v| v.f64())
+                    sum += self
+                        .read_cell(f, nx as usize, ny as usize)
                         .iter()
                         .sum::<f64>();
                     count += 1;
@@ -402,28 +635,101 @@ impl DiskCoupling {
             let u = self.disks[k as usize].velocity_at(Self::centre(x, y));
             let mut fill = equilibrium::<D2Q9, f64>(rho, [u[0], u[1], 0.0]);
             if let Some((_, bx, by)) = along {
-                let beside = f.cell(bx, by, 0).map(|v| v.f64());
+                let beside = self.read_cell(f, bx, by);
                 let (rho_b, j_b) = density_momentum::<D2Q9, f64>(&beside);
                 let eq_b = equilibrium::<D2Q9, f64>(rho_b, [j_b[0] / rho_b, j_b[1] / rho_b, 0.0]);
                 for q in 0..9 {
                     fill[q] += beside[q] - eq_b[q];
                 }
             }
-            f.set_cell(x, y, 0, &fill.map(T::c));
+            f.set_cell(x - self.columns().start, y, 0, &fill.map(T::c));
             if self.exchange == Exchange::Ladd {
-                self.add(k as usize, Self::centre(x, y), [-rho * u[0], -rho * u[1]]);
+                let order = (newly_covered.len() + order) as u64;
+                self.record(
+                    order,
+                    k as usize,
+                    Self::centre(x, y),
+                    [-rho * u[0], -rho * u[1]],
+                );
             }
         }
-        self.bounce_back(f);
-        for k in 0..self.disks.len() {
-            let (f0, t0) = if first {
-                (self.forces[k], self.torques[k])
-            } else {
-                (previous_forces[k], previous_torques[k])
-            };
-            self.mean_forces[k] = [0, 1].map(|a| 0.5 * (self.forces[k][a] + f0[a]));
-            self.mean_torques[k] = 0.5 * (self.torques[k] + t0);
+    }
+
+    /// What the cells and links of this coupling's columns added in the step so far.
+    pub fn tally(&self) -> &Tally {
+        &self.tally
+    }
+
+    /// The last stage of a step: the force and torque on each disk from the tallies of all
+    /// slabs (this coupling's own among them; in any order), added up term by term in the order
+    /// the whole grid takes them, and their means over two steps.
+    pub fn finish<'a>(&mut self, tallies: impl IntoIterator<Item = &'a Tally>) {
+        let n = self.disks.len();
+        let mut momenta = Vec::new();
+        let mut links = Vec::new();
+        let mut first = self.first;
+        for t in tallies {
+            first = t.first;
+            momenta.extend_from_slice(&t.momenta);
+            links.extend_from_slice(&t.links);
         }
+        momenta.sort_unstable_by_key(|m| m.order);
+        links.sort_unstable_by_key(|l| l.order);
+        let mut forces = vec![[0.0f64; 2]; n];
+        let mut torques = vec![0.0f64; n];
+        for m in &momenta {
+            forces[m.disk][0] += m.momentum[0];
+            forces[m.disk][1] += m.momentum[1];
+            torques[m.disk] += m.torque;
+        }
+        // Per disk: the exchanged momentum and its torque, the uniform pressure's shares and
+        // torque, the density sum and the link count.
+        let mut sums = vec![([0.0f64; 2], 0.0f64, [0.0f64; 2], 0.0f64, 0.0f64, 0usize); n];
+        for l in &links {
+            let s = &mut sums[l.disk];
+            s.0[0] += l.momentum[0];
+            s.0[1] += l.momentum[1];
+            s.1 += l.torque;
+            s.2[0] += l.share[0];
+            s.2[1] += l.share[1];
+            s.3 += l.share_torque;
+            s.4 += l.rho;
+            s.5 += 1;
+        }
+        for (k, (mut force, mut torque, uniform, uniform_torque, rho_sum, links)) in
+            sums.into_iter().enumerate()
+        {
+            // Only pressure differences act. Around a disk wholly in fluid the shares of a
+            // uniform pressure cancel exactly (as many links enter as leave along every lattice
+            // line, and their torques cancel in pairs), so this changes nothing; a disk whose
+            // surface meets the bed or another disk without a fluid node between (touching, or
+            // sealed cells) would otherwise be pressed there by the whole lattice pressure
+            // rho c_s^2 over the contact (336 N/m on a resting 4 mm disk at 50 cells, 450 times
+            // its weight). The contact then sees the mean pressure around the disk, as fluid in
+            // the roughness of a real contact does; the lubrication correction supplies the
+            // squeeze.
+            if links > 0 {
+                let ambient = rho_sum / links as f64;
+                force[0] -= ambient * uniform[0];
+                force[1] -= ambient * uniform[1];
+                torque -= ambient * uniform_torque;
+            }
+            forces[k][0] += force[0];
+            forces[k][1] += force[1];
+            torques[k] += torque;
+        }
+        for k in 0..n {
+            let (f0, t0) = if first {
+                (forces[k], torques[k])
+            } else {
+                (self.forces[k], self.torques[k])
+            };
+            self.mean_forces[k] = [0, 1].map(|a| 0.5 * (forces[k][a] + f0[a]));
+            self.mean_torques[k] = 0.5 * (torques[k] + t0);
+        }
+        self.forces = forces;
+        self.torques = torques;
+        self.tally = Tally::default();
     }
 
     /// Grad's targets (see [`SurfaceRule::Grad`]) at every fluid node with a link into a disk,
@@ -537,8 +843,11 @@ impl DiskCoupling {
         targets
     }
 
-    fn bounce_back<T: Real>(&mut self, f: &mut Populations<D2Q9, T>) {
+    /// The second stage of a step: moving bounce-back on every link whose fluid node is an own
+    /// cell, and its momentum exchange into the tally.
+    pub fn bounce<T: Real>(&mut self, f: &mut Populations<D2Q9, T>) {
         let grid = *f.grid();
+        let start = self.columns().start;
         let (nx, ny) = (self.nx as i64, self.ny as i64);
         let fluid_at = |owner: &[u32], x: i64, y: i64| {
             x >= 0 && y >= 0 && x < nx && y < ny && owner[(y * nx + x) as usize] == NONE
@@ -547,13 +856,11 @@ impl DiskCoupling {
             SurfaceRule::Grad { tau } => Some(self.grad_targets(f, tau)),
             _ => None,
         };
+        // The place of each link in the whole grid's order: disk, covered cell, direction.
+        let mut order = 0u64;
+        let mut terms = Vec::new();
         for k in 0..self.disks.len() {
             let disk = self.disks[k];
-            let (mut force, mut torque) = ([0.0f64; 2], 0.0f64);
-            // Sums of the links' share 2 w_q c_q of a uniform pressure, and of its torque, with the
-            // density at the links' fluid nodes, to take out the ambient pressure (see below).
-            let (mut uniform, mut uniform_torque) = ([0.0f64; 2], 0.0f64);
-            let (mut rho_sum, mut links) = (0.0f64, 0usize);
             for &s in &self.covered[k] {
                 let (sx, sy) = ((s % self.nx) as i64, (s / self.nx) as i64);
                 for q in 1..9 {
@@ -562,11 +869,16 @@ impl DiskCoupling {
                     if !fluid_at(&self.owner, fx, fy) {
                         continue;
                     }
+                    order += 1;
+                    if !self.owns(fx as usize) {
+                        continue;
+                    }
                     let opp = D2Q9::OPPOSITE[q];
                     let (fxu, fyu) = (fx as usize, fy as usize);
                     let cq = [c[0] as f64, c[1] as f64];
                     let node = Self::centre(fxu, fyu);
-                    let at = |q: usize, x: usize, y: usize| f.index(q, x + 1, grid.line(y, 0));
+                    let at =
+                        |q: usize, x: usize, y: usize| f.index(q, x + 1 - start, grid.line(y, 0));
                     let data = f.data();
                     let outgoing = data[at(q, fxu, fyu)].f64();
                     let rho: f64 = (0..9).map(|i| data[at(i, fxu, fyu)].f64()).sum();
@@ -604,7 +916,7 @@ impl DiskCoupling {
                         let reflected = data[at(opp, fxu, fyu)].f64();
                         (outgoing + (2.0 * q_link - 1.0) * reflected - wall) / (2.0 * q_link)
                     };
-                    let ghost = f.index(opp, sx as usize + 1, grid.line(sy as usize, 0));
+                    let ghost = at(opp, sx as usize, sy as usize);
                     f.data_mut()[ghost] = T::c(bounced);
                     let df = match self.exchange {
                         Exchange::Ladd => {
@@ -614,36 +926,24 @@ impl DiskCoupling {
                             [0, 1].map(|a| outgoing * (cq[a] - u_w[a]) + bounced * (cq[a] + u_w[a]))
                         }
                     };
-                    force[0] += df[0];
-                    force[1] += df[1];
                     let arm = [point[0] - disk.center[0], point[1] - disk.center[1]];
-                    torque += cross(arm, df);
+                    // The links' share 2 w_q c_q of a uniform pressure, and its torque, with the
+                    // density at the link's fluid node, to take out the ambient pressure (see
+                    // [`Self::finish`]).
                     let share = [2.0 * D2Q9::W[q] * cq[0], 2.0 * D2Q9::W[q] * cq[1]];
-                    uniform[0] += share[0];
-                    uniform[1] += share[1];
-                    uniform_torque += cross(arm, share);
-                    rho_sum += rho;
-                    links += 1;
+                    terms.push(LinkTerm {
+                        order,
+                        disk: k,
+                        momentum: df,
+                        torque: cross(arm, df),
+                        share,
+                        share_torque: cross(arm, share),
+                        rho,
+                    });
                 }
             }
-            // Only pressure differences act. Around a disk wholly in fluid the shares of a uniform
-            // pressure cancel exactly (as many links enter as leave along every lattice line, and
-            // their torques cancel in pairs), so this changes nothing; a disk whose surface meets
-            // the bed or another disk without a fluid node between (touching, or sealed cells)
-            // would otherwise be pressed there by the whole lattice pressure rho c_s^2 over the
-            // contact (336 N/m on a resting 4 mm disk at 50 cells, 450 times its weight). The
-            // contact then sees the mean pressure around the disk, as fluid in the roughness of a
-            // real contact does; the lubrication correction supplies the squeeze.
-            if links > 0 {
-                let ambient = rho_sum / links as f64;
-                force[0] -= ambient * uniform[0];
-                force[1] -= ambient * uniform[1];
-                torque -= ambient * uniform_torque;
-            }
-            self.forces[k][0] += force[0];
-            self.forces[k][1] += force[1];
-            self.torques[k] += torque;
         }
+        self.tally.links.extend(terms);
     }
 }
 

@@ -36,7 +36,9 @@ pub use contact::{
     ContactLaw, Impulse, Regime, Repulsion, Wall, collide_pair, collide_wall, separate_pair,
     separate_wall,
 };
-pub use coupling::{DiskCoupling, Exchange, Refill, SurfaceRule, WithDisks};
+pub use coupling::{
+    Columns, ColumnsError, DiskCoupling, Exchange, Refill, SurfaceRule, Tally, WithDisks,
+};
 pub use disk::Disk;
 pub use effects::{Off, On, Switch};
 pub use explicit::{DragLaw, ExplicitForces, FlowField, ForceTerms, LiftVelocity, VelocityGrid};

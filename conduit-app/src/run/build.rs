@@ -12,11 +12,14 @@ use lbm_particles::{
 
 use super::fluid::{Channel, DiskLink, FluidSide, NoDisks, shape_of};
 use super::particles::{self, ParticleSetup};
+use super::ranked::RankedChannel;
 use super::{Model, Outcome, Phases, Run};
 use crate::dispatch::{OperatorJob, OperatorStats, with_operator};
+use crate::ranks::Ranks;
 use crate::scene::{
     Derived, ForceModel, Scene, SceneExchange, SceneLiftVelocity, SceneRefill, SceneSurface,
 };
+use lbm_mpi::Shared;
 
 /// The inlet profile of `scene`, in lattice units.
 pub(crate) fn profile(scene: &Scene, derived: &Derived) -> Profile {
@@ -29,6 +32,8 @@ struct ChannelJob<'a, D> {
     scene: &'a Scene,
     derived: &'a Derived,
     disks: D,
+    /// The other ranks, if the channel is cut into slabs.
+    transport: Option<Shared>,
 }
 
 impl<D: DiskLink> OperatorJob<D2Q9, f64> for ChannelJob<'_, D> {
@@ -42,6 +47,20 @@ impl<D: DiskLink> OperatorJob<D2Q9, f64> for ChannelJob<'_, D> {
         // The channel starts filled with the inlet profile when there is no ramp (a developed
         // start); with a ramp it starts at rest.
         let developed = derived.ramp_steps == 0;
+        if let Some(transport) = self.transport {
+            return Ok(Box::new(RankedChannel::new(
+                derived.nx,
+                derived.ny,
+                collision,
+                profile(scene, derived),
+                scene.inlet.boundary,
+                scene.outlet.boundary,
+                self.disks,
+                developed,
+                scene.lattice.streaming.into(),
+                transport,
+            )?));
+        }
         Ok(Box::new(Channel::new(
             derived.nx,
             derived.ny,
@@ -56,7 +75,12 @@ impl<D: DiskLink> OperatorJob<D2Q9, f64> for ChannelJob<'_, D> {
     }
 }
 
-fn channel<D: DiskLink>(scene: &Scene, derived: &Derived, disks: D) -> Result<Box<dyn FluidSide>> {
+fn channel<D: DiskLink>(
+    scene: &Scene,
+    derived: &Derived,
+    disks: D,
+    ranks: &Ranks,
+) -> Result<Box<dyn FluidSide>> {
     let spec = scene.lattice.operator_spec(derived.tau);
     with_operator::<D2Q9, f64, _>(
         spec,
@@ -64,6 +88,7 @@ fn channel<D: DiskLink>(scene: &Scene, derived: &Derived, disks: D) -> Result<Bo
             scene,
             derived,
             disks,
+            transport: ranks.transport(),
         },
     )
 }
@@ -85,8 +110,15 @@ pub fn walls(nx: usize, ny: usize) -> Vec<Wall> {
 }
 
 impl Run {
-    /// Sets up every model of `scene`.
+    /// Sets up every model of `scene` on one rank.
     pub fn new(scene: Scene) -> Result<Self> {
+        Self::on(scene, Ranks::one())
+    }
+
+    /// Sets up every model of `scene` on `ranks`: each rank steps one slab of columns of every
+    /// model's fluid and holds all the disks (see [`super::ranked`]); every rank then computes
+    /// the same outcome, the one-rank outcome bit for bit.
+    pub fn on(scene: Scene, ranks: Ranks) -> Result<Self> {
         let derived = scene.derive()?;
         memory_check(&scene, &derived)?;
         let dx = derived.dx;
@@ -131,7 +163,7 @@ impl Run {
         let mut names = Vec::new();
         if disks.is_empty() {
             models.push(Model {
-                fluid: channel(&scene, &derived, NoDisks)?,
+                fluid: channel(&scene, &derived, NoDisks, &ranks)?,
                 particles: None,
                 resolved: false,
                 particle_seconds: 0.0,
@@ -161,13 +193,13 @@ impl Run {
                             .with_surface(surface)
                             .with_seal(scene.particles.seal_cells);
                         (
-                            channel(&scene, &derived, coupling)?,
+                            channel(&scene, &derived, coupling, &ranks)?,
                             particles::resolved(&setup, scene.effects),
                             true,
                         )
                     }
                     ForceModel::Explicit => (
-                        channel(&scene, &derived, NoDisks)?,
+                        channel(&scene, &derived, NoDisks, &ranks)?,
                         particles::explicit(&setup, scene.effects),
                         false,
                     ),
@@ -203,6 +235,7 @@ impl Run {
             models,
             outcome,
             base: Phases::default(),
+            ranks,
         };
         run.record_samples();
         Ok(run)

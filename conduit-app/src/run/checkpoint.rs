@@ -207,6 +207,12 @@ impl Reader<'_> {
 
 /// Reads a checkpoint and rebuilds the run at its step.
 pub fn read(path: &Path) -> Result<Run> {
+    read_on(path, crate::ranks::Ranks::one())
+}
+
+/// Reads a checkpoint and rebuilds the run at its step on `ranks` (every rank reads the file;
+/// a checkpoint holds the whole fields, whatever the number of ranks that wrote it).
+pub fn read_on(path: &Path, ranks: crate::ranks::Ranks) -> Result<Run> {
     let file = std::fs::File::open(path)
         .with_context(|| format!("cannot open the checkpoint {}", path.display()))?;
     let size = file
@@ -248,7 +254,7 @@ pub fn read(path: &Path) -> Result<Run> {
         path.display(),
         header.models.len()
     );
-    let mut run = Run::new(header.scene)
+    let mut run = Run::on(header.scene, ranks)
         .with_context(|| format!("{}: section 'header': its scene", path.display()))?;
     ensure!(
         run.models.len() == header.models.len(),

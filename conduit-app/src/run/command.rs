@@ -6,6 +6,7 @@ use anyhow::{Result, bail};
 
 use super::{Options, Run, checkpoint, folder, summary};
 use crate::dispatch::OperatorArg;
+use crate::ranks::Ranks;
 use crate::report::Report;
 use crate::scene::Scene;
 
@@ -116,7 +117,7 @@ pub fn run(a: &RunArgs, json: bool) -> Result<Report> {
         Some(path) => Scene::from_file(path)?,
         None => Scene::default(),
     };
-    let run = Run::new(scene)?;
+    let run = Run::on(scene, Ranks::world())?;
     if a.dry_run {
         say(&summary::describe(&run), json);
         say(&estimate(&run).0, json);
@@ -135,7 +136,7 @@ pub fn run(a: &RunArgs, json: bool) -> Result<Report> {
 
 /// `conduit resume`.
 pub fn resume(a: &ResumeArgs, json: bool) -> Result<Report> {
-    let run = checkpoint::read(&a.checkpoint)?;
+    let run = checkpoint::read_on(&a.checkpoint, Ranks::world())?;
     let out = a.out.clone().or_else(|| {
         a.checkpoint.parent().map(|p| {
             if p.as_os_str().is_empty() {
@@ -213,23 +214,38 @@ fn finish(mut run: Run, plan: &Plan, json: bool) -> Result<Report> {
             line
         );
     }
-    match &plan.out {
-        Some(out) => folder::prepare(
+    // On several ranks only the first prepares the folder, prints and writes; the others learn
+    // whether it could.
+    let root = run.ranks().is_root();
+    let prepared = match &plan.out {
+        Some(out) if root => folder::prepare(
             out,
             &run,
             plan.options.overwrite,
             plan.resumed_from.as_deref(),
-        )?,
-        None => crate::io::err(
-            "no --out: nothing is written (give --out DIR for trajectories.csv, collisions.csv, fields, trajectories.png and summary.json)\n",
         ),
+        Some(_) => Ok(()),
+        None => {
+            if root {
+                crate::io::err(
+                    "no --out: nothing is written (give --out DIR for trajectories.csv, collisions.csv, fields, trajectories.png and summary.json)\n",
+                );
+            }
+            Ok(())
+        }
+    };
+    if run.ranks().any(prepared.is_err()) {
+        prepared?;
+        bail!("rank 0 refused the output folder");
     }
-    if plan.resumed_from.is_some() {
-        crate::io::err(&format!("resuming at step {}\n", run.outcome().steps));
+    let progress = !plan.options.quiet && root;
+    if root {
+        if plan.resumed_from.is_some() {
+            crate::io::err(&format!("resuming at step {}\n", run.outcome().steps));
+        }
+        say(&summary::describe(&run), json || !progress);
+        crate::io::err(&line);
     }
-    let progress = !plan.options.quiet;
-    say(&summary::describe(&run), json || !progress);
-    crate::io::err(&line);
     let options = Options {
         out: plan.out.clone(),
         checkpoint_every: plan.options.checkpoint_every,
@@ -241,9 +257,13 @@ fn finish(mut run: Run, plan: &Plan, json: bool) -> Result<Report> {
     let stepped = run.run_to_end(&options);
     // Whatever stopped the loop, what was computed is written.
     let written = match &plan.out {
-        Some(out) => summary::write_all(&mut run, out),
-        None => Ok(()),
+        Some(out) if root => summary::write_all(&mut run, out),
+        _ => Ok(()),
     };
+    if !root {
+        stepped?;
+        return Ok(summary::report(&run));
+    }
     if let Some(f) = &run.outcome().failure {
         crate::io::err(&format!("stopped: {f}\n"));
     }

@@ -8,7 +8,7 @@ use anyhow::{Result, ensure};
 use lbm_boundaries::{DomainSides, Face, Profile, Shape, Side};
 use lbm_core::{CellFlags, Collision, D2Q9, Grid, HaloRule, HealthError, Populations, Simulation};
 use lbm_entropic::EntropicStats;
-use lbm_particles::{Disk, DiskCoupling, FlowField};
+use lbm_particles::{Columns, Disk, DiskCoupling, FlowField};
 
 use crate::dispatch::OperatorStats;
 use crate::scene::{InletRule, OutletRule};
@@ -23,6 +23,10 @@ pub trait DiskLink: Send + Sync + 'static {
     fn coupling(&self) -> Option<&DiskCoupling>;
     /// The coupling, if any.
     fn coupling_mut(&mut self) -> Option<&mut DiskCoupling>;
+    /// The same link working on the columns `columns` of the grid only (one rank's slab).
+    fn on_columns(self, columns: Columns) -> Result<Self>
+    where
+        Self: Sized;
 }
 
 /// No disks in the fluid.
@@ -38,6 +42,9 @@ impl DiskLink for NoDisks {
     fn coupling_mut(&mut self) -> Option<&mut DiskCoupling> {
         None
     }
+    fn on_columns(self, _columns: Columns) -> Result<Self> {
+        Ok(self)
+    }
 }
 
 impl DiskLink for DiskCoupling {
@@ -50,6 +57,10 @@ impl DiskLink for DiskCoupling {
     }
     fn coupling_mut(&mut self) -> Option<&mut DiskCoupling> {
         Some(self)
+    }
+    fn on_columns(self, columns: Columns) -> Result<Self> {
+        self.with_columns(columns)
+            .map_err(|e| anyhow::anyhow!("particles.surface: {e}"))
     }
 }
 
@@ -175,8 +186,8 @@ pub trait FluidSide: Send {
     fn macroscopic(&self, x: usize, y: usize) -> (f64, [f64; 2]);
     /// Whether cell (x, y) is covered by a disk.
     fn is_solid(&self, x: usize, y: usize) -> bool;
-    /// Health over the fluid cells.
-    fn health(&self, mach_limit: f64) -> Result<(), HealthError>;
+    /// Health over the fluid cells (on several ranks every rank calls it at the same step).
+    fn health(&mut self, mach_limit: f64) -> Result<(), HealthError>;
     /// Density deviation and speed extremes over the fluid cells; the cells `in_gap` marks (row
     /// major) are scanned apart.
     fn scan(&self, in_gap: &[bool]) -> FluidScan {
@@ -222,6 +233,16 @@ pub trait FluidSide: Send {
         time: u64,
         coupling: Option<serde_json::Value>,
     ) -> Result<()>;
+    /// Makes the whole field readable where it lives on several ranks (the ranks gather it; every
+    /// rank calls this at the same step): before [`Self::macroscopic`] and
+    /// [`Self::populations`]. Nothing to do on one rank.
+    fn sync(&mut self) {}
+    /// The fluid velocity around `disks`, gathered from the ranks that hold it, for the explicit
+    /// model (every rank calls this at the same step); `None` on one rank, where the whole
+    /// field is at hand ([`Sampled`]).
+    fn flow_near(&mut self, _disks: &[Disk]) -> Option<super::ranked::Patches> {
+        None
+    }
 }
 
 /// The FluidSide of a simulation with operator `C` and disks `D`.
@@ -324,7 +345,7 @@ where
             .coupling()
             .is_some_and(|c| c.is_solid(x, y))
     }
-    fn health(&self, mach_limit: f64) -> Result<(), HealthError> {
+    fn health(&mut self, mach_limit: f64) -> Result<(), HealthError> {
         match self.sim.halo().disks.coupling() {
             Some(c) => {
                 let mut flags = CellFlags::new(*self.sim.grid());

@@ -14,6 +14,7 @@ pub mod folder;
 pub mod output;
 pub mod particles;
 pub mod plot;
+pub mod ranked;
 pub mod signals;
 pub mod summary;
 
@@ -22,6 +23,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
+use lbm_mpi::Transport;
 use lbm_particles::Disk;
 use serde::{Deserialize, Serialize};
 
@@ -199,6 +201,8 @@ pub struct Run {
     outcome: Outcome,
     /// Phase times of the stretch before a restart.
     base: Phases,
+    /// The ranks the fluids are cut across (one: not cut); only the first writes.
+    ranks: crate::ranks::Ranks,
 }
 
 /// Where a failing cell lies next to a disk (within two radii of its surface): which disk, how
@@ -347,6 +351,8 @@ impl Run {
                     forces: f,
                     torques: t,
                 });
+            } else if let Some(patches) = model.fluid.flow_near(p.disks()) {
+                p.advance(Hydro::Explicit(&patches));
             } else {
                 p.advance(Hydro::Explicit(&Sampled(model.fluid.as_ref())));
             }
@@ -409,7 +415,7 @@ impl Run {
                 self.outcome.failure = Some(f);
                 return;
             }
-            for (m, model) in self.models.iter().enumerate() {
+            for (m, model) in self.models.iter_mut().enumerate() {
                 if let Err(e) = model.fluid.health(HEALTH_MACH_LIMIT) {
                     let near = model
                         .particles
@@ -582,19 +588,25 @@ impl Run {
         } else {
             None
         };
+        // On several ranks every rank computes the same outcome and only the first writes.
+        let root = self.ranks.is_root();
         let mut sink = match &options.out {
-            Some(out) => Some(output::CsvSink::create(out, &self.outcome)?),
-            None => None,
+            Some(out) if root => Some(output::CsvSink::create(out, &self.outcome)?),
+            _ => None,
         };
         if let Some(out) = &options.out
             && self.derived.field_every > 0
         {
-            if self.outcome.steps == 0 {
+            let written = if self.outcome.steps == 0 {
                 // The initial state is frame 0 of the series.
-                self.write_fields(out)?;
+                self.write_fields(out)
             } else {
                 // A resumed run lists only the frames up to its checkpoint.
-                self.write_collections(out)?;
+                self.write_collections(out)
+            };
+            if self.ranks.any(written.is_err()) {
+                written?;
+                bail!("rank 0 could not write the first fields");
             }
         }
         let progress = output::Progress::new(total, self.outcome.steps, options);
@@ -607,11 +619,29 @@ impl Run {
             self.monitor();
             let step = self.outcome.steps;
             let t_out = Instant::now();
-            let interrupted = signal.as_ref().and_then(|s| s.received());
+            let interrupted = self.agree_on_signal(signal.as_ref().and_then(|s| s.received()));
             if let Some(name) = interrupted {
                 self.outcome.interrupted = Some(name.to_string());
             }
-            if let Some(out) = &options.out {
+            if options.out.is_some() {
+                let fields_due =
+                    self.derived.field_every > 0 && step.is_multiple_of(self.derived.field_every);
+                let checkpoint_due = options.checkpoint_every.is_some_and(|every| {
+                    step < total
+                        && self.outcome.failure.is_none()
+                        && (step.is_multiple_of(every) || interrupted.is_some())
+                });
+                if fields_due || checkpoint_due {
+                    // Every rank gathers, whatever the first one's writing does below.
+                    self.sync_fluids();
+                }
+                if checkpoint_due {
+                    self.outcome.wall_seconds =
+                        stepping_before + start.elapsed().as_secs_f64() - output_seconds;
+                    self.collect_phases();
+                }
+            }
+            if let Some(out) = options.out.as_ref().filter(|_| root) {
                 let last = interrupted.is_some() || self.outcome.failure.is_some();
                 let flush_due = last || step.is_multiple_of(self.derived.health_every);
                 let written = (|| -> Result<()> {
@@ -630,9 +660,6 @@ impl Run {
                         && self.outcome.failure.is_none()
                         && (step.is_multiple_of(every) || interrupted.is_some())
                     {
-                        self.outcome.wall_seconds =
-                            stepping_before + start.elapsed().as_secs_f64() - output_seconds;
-                        self.collect_phases();
                         checkpoint::write(self, &out.join(checkpoint::file_name(step)))?;
                         if options.keep_checkpoints > 0 {
                             checkpoint::prune(out, options.keep_checkpoints)?;
@@ -646,7 +673,8 @@ impl Run {
             }
             output_seconds += t_out.elapsed().as_secs_f64();
             progress.set(step);
-            if self.outcome.failure.is_some() || interrupted.is_some() || write_error.is_some() {
+            let stop = self.outcome.failure.is_some() || interrupted.is_some();
+            if self.ranks.any(write_error.is_some()) || stop {
                 break;
             }
         }
@@ -697,9 +725,64 @@ impl Run {
         self.outcome.phases.output += seconds;
     }
 
+    /// Gathers the whole field of every model's fluid where it is cut across ranks (every rank
+    /// calls this at the same step).
+    pub fn sync_fluids(&mut self) {
+        for model in &mut self.models {
+            model.fluid.sync();
+        }
+    }
+
+    /// The signal any rank received (SIGTERM before SIGINT), so that every rank stops at the
+    /// same step.
+    fn agree_on_signal(&self, here: Option<&'static str>) -> Option<&'static str> {
+        let Some(mut t) = self.ranks.transport() else {
+            return here;
+        };
+        let code = match here {
+            Some("SIGTERM") => 2.0,
+            Some(_) => 1.0,
+            None => 0.0,
+        };
+        let all = t.all_gather(vec![code]);
+        match all.iter().map(|v| v[0]).fold(0.0, f64::max) {
+            2.0 => Some("SIGTERM"),
+            1.0 => Some("SIGINT"),
+            _ => None,
+        }
+    }
+
+    /// The density and velocity of every cell of every model, as bit patterns, with whether a
+    /// disk covers it (gathered first where the fluid is cut across ranks; every rank calls
+    /// this at the same step): what the field files hold, for comparing runs bit for bit.
+    pub fn fluid_bits(&mut self) -> Vec<u64> {
+        self.sync_fluids();
+        let mut bits = Vec::new();
+        for model in &self.models {
+            let (nx, ny) = model.fluid.size();
+            for y in 0..ny {
+                for x in 0..nx {
+                    let (rho, u) = model.fluid.macroscopic(x, y);
+                    let solid = u64::from(model.fluid.is_solid(x, y));
+                    bits.extend([rho.to_bits(), u[0].to_bits(), u[1].to_bits(), solid]);
+                }
+            }
+        }
+        bits
+    }
+
+    /// The ranks this run's fluids are cut across.
+    pub fn ranks(&self) -> &crate::ranks::Ranks {
+        &self.ranks
+    }
+
     /// Writes the fields and disks of every model at the current step into `out/fields`, and
-    /// the models' `.pvd` series.
+    /// the models' `.pvd` series (on several ranks: every rank gathers, the first writes).
     pub fn write_fields(&mut self, out: &Path) -> Result<()> {
+        self.sync_fluids();
+        if !self.ranks.is_root() {
+            return Ok(());
+        }
         let dir = out.join("fields");
         std::fs::create_dir_all(&dir)
             .with_context(|| format!("cannot create {}", dir.display()))?;
@@ -729,6 +812,9 @@ impl Run {
     /// Only frames present in `out` are listed: a run resumed into another folder starts its
     /// series at the checkpoint.
     fn write_collections(&self, out: &Path) -> Result<()> {
+        if !self.ranks.is_root() {
+            return Ok(());
+        }
         let kept: Vec<String> = self
             .outcome
             .fields

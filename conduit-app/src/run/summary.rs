@@ -131,6 +131,7 @@ pub fn summary(run: &Run) -> Value {
         "failure": o.failure,
         "interrupted": o.interrupted,
         "run_id": o.run_id,
+        "ranks": run.ranks().count(),
         "trajectory_difference": differences,
         "fields": o.fields,
         "validity": validity,

@@ -220,7 +220,7 @@ where
 }
 
 /// `stats` as values for a transport (counts below 2^53 are exact as f64).
-fn stats_values(stats: &EntropicStats) -> Vec<f64> {
+pub(crate) fn stats_values(stats: &EntropicStats) -> Vec<f64> {
     vec![
         stats.solved as f64,
         stats.iterations as f64,
@@ -236,7 +236,7 @@ fn stats_values(stats: &EntropicStats) -> Vec<f64> {
 }
 
 /// The statistics [`stats_values`] gave.
-fn stats_from(v: &[f64]) -> EntropicStats {
+pub(crate) fn stats_from(v: &[f64]) -> EntropicStats {
     EntropicStats {
         solved: v[0] as u64,
         iterations: v[1] as u64,

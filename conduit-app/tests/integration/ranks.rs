@@ -267,3 +267,143 @@ fn couette_and_the_shear_layer_on_slabs_report_what_one_rank_reports() {
         }
     }
 }
+
+/// A short conduit of the default scene's physics whose disks straddle the cuts between 2 and
+/// 3 ranks (columns 500, 334 and 667 of 1,000), one of them released a cell above the bed so
+/// that it lands (a particle-wall contact) within the run; both force models.
+fn straddling_scene() -> conduit_app::scene::Scene {
+    let mut text = conduit_app::scene::DEFAULT_SCENE.to_string();
+    let first_disk = text.find("[[particles.disk]]").unwrap();
+    let validity = text.find("[validity]").unwrap();
+    text.replace_range(
+        first_disk..validity,
+        "[[particles.disk]]\nx = 0.5\ny = 0.0046\nradius = 0.0035\n\n\
+         [[particles.disk]]\nx = 0.3338\ny = 0.030\nradius = 0.0045\n\n\
+         [[particles.disk]]\nx = 0.6668\ny = 0.020\nradius = 0.0030\n\n",
+    );
+    let text = text
+        .replace("duration = 0.6 ", "duration = 0.075 ")
+        .replace("release_time = 0.05 ", "release_time = 0.02 ")
+        .replace("field_interval = 0.2 ", "field_interval = 0.025 ");
+    conduit_app::scene::Scene::from_toml(&text).unwrap()
+}
+
+/// What a conduit run computed, bit for bit: the outcome less its timing and identity, and the
+/// velocity and density of every cell of every model at the end.
+fn conduit_result(run: &mut conduit_app::run::Run) -> (String, Vec<u64>) {
+    let o = run.outcome();
+    let outcome = format!(
+        "{} {:?} {:?} {:?} {} {:?} {:?} {:?}",
+        o.steps, o.samples, o.collisions, o.validity, o.impulses, o.entropic, o.failure, o.models
+    );
+    (outcome, run.fluid_bits())
+}
+
+/// The default scene's physics on 2 and 3 ranks gives the one-rank run bit for bit
+/// (trajectories, forces, contacts, validity figures, the final fields), with disks lying
+/// across the cuts and one landing on the bed.
+#[test]
+fn the_conduit_on_ranks_is_the_one_rank_conduit() {
+    use conduit_app::run::Run;
+    let run_on = |ranks: Ranks| {
+        let mut run = Run::on(straddling_scene(), ranks).unwrap();
+        run.advance_monitored(run.derived().steps).unwrap();
+        conduit_result(&mut run)
+    };
+    let one = run_on(Ranks::one());
+    assert!(
+        one.0.contains("particle-wall"),
+        "a disk lands within the run: {}",
+        &one.0[..200.min(one.0.len())]
+    );
+    for count in [2, 3] {
+        for (rank, result) in on_ranks(count, run_on).into_iter().enumerate() {
+            assert!(
+                result.0 == one.0,
+                "{count} ranks, rank {rank}: outcome differs"
+            );
+            assert!(
+                result.1 == one.1,
+                "{count} ranks, rank {rank}: fields differ"
+            );
+        }
+    }
+    // In-place streaming (one buffer, its layout alternating between steps) on the slabs too.
+    let in_place = on_ranks(2, |ranks| {
+        let mut scene = straddling_scene();
+        scene.lattice.streaming = conduit_app::dispatch::StreamingArg::InPlace;
+        let mut run = Run::on(scene, ranks).unwrap();
+        run.advance_monitored(run.derived().steps).unwrap();
+        conduit_result(&mut run)
+    });
+    for (rank, result) in in_place.into_iter().enumerate() {
+        assert!(result == one, "in place on 2 ranks, rank {rank}: differs");
+    }
+}
+
+/// A checkpoint written on 2 ranks resumes on 1 and on 3 to the run that never stopped, bit for
+/// bit (every output file of the resumed runs compared with the uninterrupted run's).
+#[test]
+fn a_checkpoint_of_two_ranks_resumes_on_one_and_on_three() {
+    use conduit_app::run::{Options, Run, checkpoint};
+    let tmp = std::env::temp_dir().join(format!("conduit-ranks-ckpt-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&tmp);
+    let options = |out: std::path::PathBuf, every: Option<u64>| Options {
+        out: Some(out),
+        checkpoint_every: every,
+        progress_bar: false,
+        progress: false,
+        keep_checkpoints: 0,
+        handle_signals: false,
+    };
+    let whole = tmp.join("whole");
+    let two = tmp.join("two");
+    for dir in [&whole, &two] {
+        std::fs::create_dir_all(dir).unwrap();
+    }
+    let mut reference = Run::new(straddling_scene()).unwrap();
+    let steps = reference.derived().steps;
+    reference.run_to_end(&options(whole.clone(), None)).unwrap();
+    let expected = conduit_result(&mut reference);
+    // Two ranks write checkpoints (rank 0 does) half way and run on.
+    let halfway = steps / 2;
+    on_ranks(2, |ranks| {
+        let mut run = Run::on(straddling_scene(), ranks).unwrap();
+        run.run_to_end(&options(two.clone(), Some(halfway)))
+            .unwrap();
+        conduit_result(&mut run)
+    })
+    .into_iter()
+    .for_each(|r| assert!(r == expected, "2 ranks differ from 1"));
+    let file = two.join(checkpoint::file_name(halfway));
+    assert!(file.exists(), "{}", file.display());
+    for count in [1, 3] {
+        let out = tmp.join(format!("resumed-{count}"));
+        std::fs::create_dir_all(&out).unwrap();
+        let results = on_ranks(count, |ranks| {
+            let mut run = checkpoint::read_on(&file, ranks).unwrap();
+            assert_eq!(run.outcome().steps, halfway);
+            run.run_to_end(&options(out.clone(), None)).unwrap();
+            conduit_result(&mut run)
+        });
+        for (rank, r) in results.into_iter().enumerate() {
+            assert!(
+                r.0 == expected.0,
+                "resumed on {count} ranks, rank {rank}: outcome differs"
+            );
+            assert!(
+                r.1 == expected.1,
+                "resumed on {count} ranks, rank {rank}: fields differ"
+            );
+        }
+        // The trajectories and contacts written by the resumed run's rank 0 are the whole run's.
+        for name in ["trajectories.csv", "collisions.csv"] {
+            let (a, b) = (
+                std::fs::read_to_string(whole.join(name)).unwrap(),
+                std::fs::read_to_string(out.join(name)).unwrap(),
+            );
+            assert!(a == b, "{name} resumed on {count} ranks differs");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&tmp);
+}
