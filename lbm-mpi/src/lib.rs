@@ -20,9 +20,14 @@
 //! transport in turn. The conduit application's Taylor-Green, cavity, Couette and shear-layer
 //! validations run this way under `mpirun`, with the one-rank report bit for bit.
 //!
+//! A halo rule that works after the sides and reads more of the neighbours than the pull does
+//! (the conduit's disk coupling: the refill of an uncovered cell averages its neighbours) can
+//! exchange whole edge cells, or the crossing populations again after changing edge cells,
+//! with [`SubdomainSides::exchange_edge_cells`]; the conduit's `run` under `mpirun` does.
+//!
 //! Not yet here (issue 22): cuts across several axes at once (blocks), sides other than
 //! periodic and walls normal to an uncut axis (an inlet across the cut), the exchange overlapped
-//! with the interior update, particles, and the conduit application's `run` under `mpirun`.
+//! with the interior update.
 //!
 //! ```
 //! use lbm_core::{Bgk, D2Q9, Grid, Simulation};

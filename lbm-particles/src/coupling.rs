@@ -1030,6 +1030,41 @@ mod tests {
         }
     }
 
+    /// A tally sent as plain numbers comes back the same; anything else is refused.
+    #[test]
+    fn a_tally_survives_its_values() {
+        let disks = vec![Disk::at_rest([12.0, 8.0], 3.5, 2.5)];
+        let mut c = DiskCoupling::new(24, 16, disks);
+        let mut f = Populations::<D2Q9, f64>::new(lbm_core::Grid::new_2d(24, 16).unwrap());
+        f.fill_equilibrium(|_, _, _| (1.0, [0.01, 0.0, 0.0]));
+        c.prepare(&mut f);
+        c.bounce(&mut f);
+        let tally = c.tally().clone();
+        assert!(!tally.links.is_empty());
+        assert_eq!(Tally::from_values(&tally.to_values()), Some(tally.clone()));
+        let values = tally.to_values();
+        assert_eq!(Tally::from_values(&values[..values.len() - 1]), None);
+        assert_eq!(Tally::from_values(&[]), None);
+    }
+
+    /// Columns outside the grid, and Grad's rule (which reads two nodes from the surface), are
+    /// refused on a slab.
+    #[test]
+    fn columns_must_fit_and_grad_needs_the_whole_grid() {
+        let c = || DiskCoupling::new(24, 16, vec![Disk::at_rest([12.0, 8.0], 3.5, 2.5)]);
+        let fits = c().with_columns(Columns { start: 12, width: 12 }).unwrap();
+        assert_eq!(fits.columns(), Columns { start: 12, width: 12 });
+        assert!(matches!(
+            c().with_columns(Columns { start: 13, width: 12 }),
+            Err(ColumnsError::OutsideGrid { .. })
+        ));
+        assert!(c().with_columns(Columns { start: 0, width: 0 }).is_err());
+        let grad = c().with_surface(SurfaceRule::Grad { tau: 0.6 });
+        let refused = grad.with_columns(Columns { start: 0, width: 12 }).unwrap_err();
+        assert_eq!(refused, ColumnsError::GradSurface);
+        assert!(refused.to_string().contains("interpolated"));
+    }
+
     /// Without stress Grad's population is the second-order equilibrium the lattice uses.
     #[test]
     fn grad_population_without_stress_is_the_equilibrium() {
