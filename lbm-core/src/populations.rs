@@ -81,7 +81,13 @@ impl<L: Lattice, T: Real, S: Stored<T>> Populations<L, T, S> {
         // At least one cell of padding after the right halo: the pushed layout keeps a halo
         // value one cell beyond it (read and written by the periodic wraps, never used).
         let block = (ALIGN_BYTES / core::mem::size_of::<S>()).max(2);
-        let row_stride = (block + grid.nx() + 2).next_multiple_of(block);
+        let mut row_stride = (block + grid.nx() + 2).next_multiple_of(block);
+        // Rows a multiple of 4 KiB apart put the populations a cell reads and writes into the
+        // same L1 sets (4K aliasing): D2Q9 KBC on 500 x 50 cells ran at 50 MLUPS against 86 on
+        // 250 x 50 and 82 on 1000 x 50 (one thread). One block more keeps them apart.
+        if (row_stride * core::mem::size_of::<S>()).is_multiple_of(4096) {
+            row_stride += block;
+        }
         let len = grid.lines() * L::Q * row_stride;
         // A lattice of a megabyte or more starts on a huge-page boundary and asks for huge pages:
         // with 4 KiB pages the physical pages, and so the L2 sets the rows fall in, change from

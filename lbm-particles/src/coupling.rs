@@ -1052,15 +1052,34 @@ mod tests {
     #[test]
     fn columns_must_fit_and_grad_needs_the_whole_grid() {
         let c = || DiskCoupling::new(24, 16, vec![Disk::at_rest([12.0, 8.0], 3.5, 2.5)]);
-        let fits = c().with_columns(Columns { start: 12, width: 12 }).unwrap();
-        assert_eq!(fits.columns(), Columns { start: 12, width: 12 });
+        let fits = c()
+            .with_columns(Columns {
+                start: 12,
+                width: 12,
+            })
+            .unwrap();
+        assert_eq!(
+            fits.columns(),
+            Columns {
+                start: 12,
+                width: 12
+            }
+        );
         assert!(matches!(
-            c().with_columns(Columns { start: 13, width: 12 }),
+            c().with_columns(Columns {
+                start: 13,
+                width: 12
+            }),
             Err(ColumnsError::OutsideGrid { .. })
         ));
         assert!(c().with_columns(Columns { start: 0, width: 0 }).is_err());
         let grad = c().with_surface(SurfaceRule::Grad { tau: 0.6 });
-        let refused = grad.with_columns(Columns { start: 0, width: 12 }).unwrap_err();
+        let refused = grad
+            .with_columns(Columns {
+                start: 0,
+                width: 12,
+            })
+            .unwrap_err();
         assert_eq!(refused, ColumnsError::GradSurface);
         assert!(refused.to_string().contains("interpolated"));
     }

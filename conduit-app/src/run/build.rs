@@ -10,7 +10,7 @@ use lbm_particles::{
     ContactLaw, Disk, DiskCoupling, Exchange, LiftVelocity, Lubrication, Refill, SurfaceRule, Wall,
 };
 
-use super::fluid::{Channel, DiskLink, FluidSide, NoDisks, shape_of};
+use super::fluid::{Channel, ChannelSetup, DiskLink, FluidSide, NoDisks, shape_of};
 use super::particles::{self, ParticleSetup};
 use super::ranked::RankedChannel;
 use super::{Model, Outcome, Phases, Run};
@@ -46,32 +46,21 @@ impl<D: DiskLink> OperatorJob<D2Q9, f64> for ChannelJob<'_, D> {
         let (scene, derived) = (self.scene, self.derived);
         // The channel starts filled with the inlet profile when there is no ramp (a developed
         // start); with a ramp it starts at rest.
-        let developed = derived.ramp_steps == 0;
-        if let Some(transport) = self.transport {
-            return Ok(Box::new(RankedChannel::new(
-                derived.nx,
-                derived.ny,
-                collision,
-                profile(scene, derived),
-                scene.inlet.boundary,
-                scene.outlet.boundary,
-                self.disks,
-                developed,
-                scene.lattice.streaming.into(),
-                transport,
-            )?));
-        }
-        Ok(Box::new(Channel::new(
-            derived.nx,
-            derived.ny,
-            collision,
-            profile(scene, derived),
-            scene.inlet.boundary,
-            scene.outlet.boundary,
-            self.disks,
-            developed,
-            scene.lattice.streaming.into(),
-        )?))
+        let setup = ChannelSetup {
+            nx: derived.nx,
+            ny: derived.ny,
+            profile: profile(scene, derived),
+            rule: scene.inlet.boundary,
+            outlet: scene.outlet.boundary,
+            developed: derived.ramp_steps == 0,
+            streaming: scene.lattice.streaming.into(),
+        };
+        Ok(match self.transport {
+            Some(transport) => Box::new(RankedChannel::new(
+                &setup, collision, self.disks, transport,
+            )?),
+            None => Box::new(Channel::new(&setup, collision, self.disks)?),
+        })
     }
 }
 

@@ -119,8 +119,10 @@ pub fn run(a: &RunArgs, json: bool) -> Result<Report> {
     };
     let run = Run::on(scene, Ranks::world())?;
     if a.dry_run {
-        say(&summary::describe(&run), json);
-        say(&estimate(&run).0, json);
+        if run.ranks().is_root() {
+            say(&summary::describe(&run), json);
+            say(&estimate(&run).0, json);
+        }
         let mut report = summary::report(&run);
         report.case = "conduit-dry-run".into();
         report.passed = true;
@@ -178,12 +180,19 @@ fn estimate(run: &Run) -> (String, f64) {
     let left = d.steps.saturating_sub(run.outcome().steps);
     let updates = (d.nx * d.ny) as f64 * left as f64 * run.outcome().models.len() as f64;
     let threads = rayon::current_num_threads() as f64;
-    let rate = nominal_mlups_per_thread(run.scene().lattice.operator) * threads * 1e6;
+    let ranks = run.ranks().count();
+    let rate =
+        nominal_mlups_per_thread(run.scene().lattice.operator) * threads * ranks as f64 * 1e6;
     let seconds = updates / rate;
     let line = format!(
-        "{left} steps to run, estimated wall time {} ({} model(s), {} threads, at a nominal {:.0} MLUPS)\n",
+        "{left} steps to run, estimated wall time {} ({} model(s), {}{} threads, at a nominal {:.0} MLUPS)\n",
         human_duration(seconds),
         run.outcome().models.len(),
+        if ranks > 1 {
+            format!("{ranks} ranks x ")
+        } else {
+            String::new()
+        },
         threads,
         rate / 1e6
     );

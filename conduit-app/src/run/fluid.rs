@@ -192,31 +192,9 @@ pub trait FluidSide: Send {
     /// major) are scanned apart.
     fn scan(&self, in_gap: &[bool]) -> FluidScan {
         let (nx, ny) = self.size();
-        let mut scan = FluidScan::default();
-        for y in 0..ny {
-            for x in 0..nx {
-                if self.is_solid(x, y) {
-                    continue;
-                }
-                let (rho, u) = self.macroscopic(x, y);
-                let deviation = (rho - 1.0).abs();
-                if in_gap.get(y * nx + x).copied().unwrap_or(false) {
-                    scan.max_gap_density_deviation = scan.max_gap_density_deviation.max(deviation);
-                    continue;
-                }
-                // NaN compares false: a non-finite cell is caught by the health check first.
-                if deviation > scan.max_density_deviation {
-                    scan.max_density_deviation = deviation;
-                    scan.density_cell = [x, y];
-                }
-                let speed = u[0].hypot(u[1]);
-                if speed > scan.max_speed {
-                    scan.max_speed = speed;
-                    scan.speed_cell = [x, y];
-                }
-            }
-        }
-        scan
+        scan_cells(nx, ny, 0..nx, in_gap, |x, y| {
+            (!self.is_solid(x, y)).then(|| self.macroscopic(x, y))
+        })
     }
     /// Phase times so far.
     fn times(&self) -> FluidTimes;
@@ -245,6 +223,76 @@ pub trait FluidSide: Send {
     }
 }
 
+/// What a channel is, whatever its operator and disks: its size, inlet, outlet, initial state
+/// and streaming.
+#[derive(Clone, Copy, Debug)]
+pub struct ChannelSetup {
+    /// Cells along the conduit.
+    pub nx: usize,
+    /// Cells across it.
+    pub ny: usize,
+    /// The inlet profile.
+    pub profile: Profile,
+    /// How the inlet imposes it.
+    pub rule: InletRule,
+    /// The outlet.
+    pub outlet: OutletRule,
+    /// Initialised with the inlet profile everywhere (otherwise at rest with density 1).
+    pub developed: bool,
+    /// Streaming scheme.
+    pub streaming: lbm_core::Streaming,
+}
+
+impl ChannelSetup {
+    /// The initial populations of the whole channel.
+    pub fn initial_state(&self, f: &mut lbm_core::Populations<D2Q9, f64>) {
+        if self.developed {
+            let (h, profile) = (self.ny as f64, self.profile);
+            f.fill_equilibrium(|_, y, _| (1.0, [profile.velocity(y as f64 + 0.5, h, 0), 0.0, 0.0]));
+        }
+    }
+
+    /// The domain's sides.
+    pub fn sides(&self) -> DomainSides<f64> {
+        conduit_sides(self.profile, self.rule, self.outlet)
+    }
+}
+
+/// The largest density deviation and speed over the fluid cells of columns `columns` of an
+/// `nx` x `ny` grid, visited row by row (the first of equal values is kept); `cell(x, y)` gives
+/// a fluid cell's density and velocity and `None` for a covered one, and the cells `in_gap`
+/// marks (row major) are scanned apart.
+pub fn scan_cells(
+    nx: usize,
+    ny: usize,
+    columns: std::ops::Range<usize>,
+    in_gap: &[bool],
+    cell: impl Fn(usize, usize) -> Option<(f64, [f64; 2])>,
+) -> FluidScan {
+    let mut scan = FluidScan::default();
+    for y in 0..ny {
+        for x in columns.clone() {
+            let Some((rho, u)) = cell(x, y) else { continue };
+            let deviation = (rho - 1.0).abs();
+            if in_gap.get(y * nx + x).copied().unwrap_or(false) {
+                scan.max_gap_density_deviation = scan.max_gap_density_deviation.max(deviation);
+                continue;
+            }
+            // NaN compares false: a non-finite cell is caught by the health check first.
+            if deviation > scan.max_density_deviation {
+                scan.max_density_deviation = deviation;
+                scan.density_cell = [x, y];
+            }
+            let speed = u[0].hypot(u[1]);
+            if speed > scan.max_speed {
+                scan.max_speed = speed;
+                scan.speed_cell = [x, y];
+            }
+        }
+    }
+    scan
+}
+
 /// The FluidSide of a simulation with operator `C` and disks `D`.
 pub struct Channel<C, D> {
     sim: Simulation<D2Q9, f64, C, lbm_core::NoForce, ConduitHalo<D>>,
@@ -256,35 +304,19 @@ where
     C: Collision<D2Q9, f64> + OperatorStats + Send + Sync + 'static,
     D: DiskLink,
 {
-    /// A channel of `nx` x `ny` cells initialised at rest with density 1 or with the inlet
-    /// profile everywhere (`developed`).
-    pub fn new(
-        nx: usize,
-        ny: usize,
-        collision: C,
-        profile: Profile,
-        rule: InletRule,
-        outlet: OutletRule,
-        disks: D,
-        developed: bool,
-        streaming: lbm_core::Streaming,
-    ) -> Result<Self> {
-        let grid = Grid::new_2d(nx, ny)?;
+    /// The channel `setup` describes, with operator `collision` and disks `disks`.
+    pub fn new(setup: &ChannelSetup, collision: C, disks: D) -> Result<Self> {
+        let grid = Grid::new_2d(setup.nx, setup.ny)?;
         let halo = ConduitHalo {
-            sides: conduit_sides(profile, rule, outlet),
+            sides: setup.sides(),
             disks,
             boundary_seconds: 0.0,
             coupling_seconds: 0.0,
         };
         let mut sim = Simulation::<D2Q9, f64, _>::new(grid, collision)
             .with_halo(halo)
-            .with_streaming(streaming);
-        if developed {
-            let h = ny as f64;
-            sim.populations_mut().fill_equilibrium(|_, y, _| {
-                (1.0, [profile.velocity(y as f64 + 0.5, h, 0), 0.0, 0.0])
-            });
-        }
+            .with_streaming(setup.streaming);
+        setup.initial_state(sim.populations_mut());
         Ok(Self {
             sim,
             stepping_seconds: 0.0,

@@ -18,17 +18,15 @@
 use std::time::Instant;
 
 use anyhow::{Context, Result, ensure};
-use lbm_boundaries::Profile;
+use lbm_core::Simulation;
 use lbm_core::moments::density_momentum;
 use lbm_core::{CellFlags, Collision, D2Q9, Grid, HaloRule, HealthError, NoForce, Populations};
-use lbm_core::{Simulation, Streaming};
 use lbm_entropic::EntropicStats;
 use lbm_mpi::{Shared, Slabs, SubdomainSides, Transport, interior_values, load_interior_values};
 use lbm_particles::{Columns, Disk, DiskCoupling, FlowField, Tally};
 
-use super::fluid::{DiskLink, FluidScan, FluidSide, FluidTimes, conduit_sides};
+use super::fluid::{ChannelSetup, DiskLink, FluidScan, FluidSide, FluidTimes, scan_cells};
 use crate::dispatch::OperatorStats;
-use crate::scene::{InletRule, OutletRule};
 
 /// The halo rule of one rank's slab of the channel: exchange and sides, then the disks.
 pub struct RankedHalo<D> {
@@ -91,22 +89,10 @@ where
     C: Collision<D2Q9, f64> + OperatorStats + Send + Sync + 'static,
     D: DiskLink,
 {
-    /// This rank's slab of the channel [`super::fluid::Channel::new`] builds (the same
-    /// arguments), on the ranks `transport` connects.
-    #[allow(clippy::too_many_arguments)]
-    pub fn new(
-        nx: usize,
-        ny: usize,
-        collision: C,
-        profile: Profile,
-        rule: InletRule,
-        outlet: OutletRule,
-        disks: D,
-        developed: bool,
-        streaming: Streaming,
-        transport: Shared,
-    ) -> Result<Self> {
-        let grid = Grid::new_2d(nx, ny)?;
+    /// This rank's slab of the channel `setup` describes, with operator `collision` and disks
+    /// `disks`, on the ranks `transport` connects.
+    pub fn new(setup: &ChannelSetup, collision: C, disks: D, transport: Shared) -> Result<Self> {
+        let grid = Grid::new_2d(setup.nx, setup.ny)?;
         let rank = transport.rank();
         let slabs = Slabs::along(grid, 0, transport.size())
             .context("the conduit is cut into one slab of columns per rank")?;
@@ -116,11 +102,12 @@ where
         };
         ensure!(
             columns.width >= 2,
-            "{} ranks: the conduit's {nx} columns give some rank fewer than 2 (use fewer ranks)",
-            transport.size()
+            "{} ranks: the conduit's {} columns give some rank fewer than 2 (use fewer ranks)",
+            transport.size(),
+            setup.nx
         );
         let disks = disks.on_columns(columns)?;
-        let sides = SubdomainSides::new(&conduit_sides(profile, rule, outlet), &slabs, transport)?;
+        let sides = SubdomainSides::new(&setup.sides(), &slabs, transport)?;
         let halo = RankedHalo {
             sides,
             disks,
@@ -128,15 +115,10 @@ where
             coupling_seconds: 0.0,
         };
         let mut whole = Populations::<D2Q9, f64>::new(grid);
-        if developed {
-            let h = ny as f64;
-            whole.fill_equilibrium(|_, y, _| {
-                (1.0, [profile.velocity(y as f64 + 0.5, h, 0), 0.0, 0.0])
-            });
-        }
+        setup.initial_state(&mut whole);
         let mut sim = Simulation::<D2Q9, f64, _>::new(slabs.local_grid(rank), collision)
             .with_halo(halo)
-            .with_streaming(streaming);
+            .with_streaming(setup.streaming);
         *sim.populations_mut() = slabs.scatter(&whole, rank);
         Ok(Self {
             sim,
@@ -297,30 +279,13 @@ where
     fn scan(&self, in_gap: &[bool]) -> FluidScan {
         let (nx, ny) = self.size();
         let start = self.columns().start;
-        let mut scan = FluidScan::default();
         // Cells in the order one rank scans them (row by row): the first largest value wins.
-        for y in 0..ny {
-            for x in self.columns() {
-                if self.is_solid(x, y) {
-                    continue;
-                }
+        let scan = scan_cells(nx, ny, self.columns(), in_gap, |x, y| {
+            (!self.is_solid(x, y)).then(|| {
                 let (rho, u) = self.sim.macroscopic(x - start, y, 0);
-                let deviation = (rho - 1.0).abs();
-                if in_gap.get(y * nx + x).copied().unwrap_or(false) {
-                    scan.max_gap_density_deviation = scan.max_gap_density_deviation.max(deviation);
-                    continue;
-                }
-                if deviation > scan.max_density_deviation {
-                    scan.max_density_deviation = deviation;
-                    scan.density_cell = [x, y];
-                }
-                let speed = u[0].hypot(u[1]);
-                if speed > scan.max_speed {
-                    scan.max_speed = speed;
-                    scan.speed_cell = [x, y];
-                }
-            }
-        }
+                (rho, [u[0], u[1]])
+            })
+        });
         let own = vec![
             scan.max_density_deviation,
             scan.density_cell[0] as f64,
