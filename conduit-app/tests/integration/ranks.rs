@@ -407,3 +407,42 @@ fn a_checkpoint_of_two_ranks_resumes_on_one_and_on_three() {
     }
     let _ = std::fs::remove_dir_all(&tmp);
 }
+
+/// On several ranks Grad's surface rule (it reads two nodes from the surface, past a slab's
+/// one-cell halo) is refused, naming the key and what to use instead.
+#[test]
+fn grad_surface_on_ranks_is_refused_by_name() {
+    use conduit_app::run::Run;
+    let refusals = on_ranks(2, |ranks| {
+        let mut scene = straddling_scene();
+        scene.particles.surface = conduit_app::scene::SceneSurface::Grad;
+        Run::on(scene, ranks).err().map(|e| format!("{e:#}"))
+    });
+    for refusal in refusals {
+        let refusal = refusal.expect("Grad's rule on 2 ranks is refused");
+        assert!(
+            refusal.contains("particles.surface") && refusal.contains("interpolated"),
+            "{refusal}"
+        );
+    }
+}
+
+/// A scene without disks (the bare channel, model "fluid") on 2 ranks is the one-rank run.
+#[test]
+fn the_bare_channel_on_ranks_is_the_one_rank_channel() {
+    use conduit_app::run::Run;
+    let run_on = |ranks: Ranks| {
+        let mut scene = straddling_scene();
+        scene.particles.disk.clear();
+        scene.run.duration = 0.01;
+        scene.particles.release_time = 0.0;
+        let mut run = Run::on(scene, ranks).unwrap();
+        run.advance_monitored(run.derived().steps).unwrap();
+        conduit_result(&mut run)
+    };
+    let one = run_on(Ranks::one());
+    assert!(one.0.contains("\"fluid\""), "{}", one.0);
+    for (rank, result) in on_ranks(2, run_on).into_iter().enumerate() {
+        assert!(result == one, "rank {rank} differs");
+    }
+}
