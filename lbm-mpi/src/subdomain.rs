@@ -150,9 +150,10 @@ impl<T: Real, X: Transport> SubdomainSides<T, X> {
         };
         let pack = |sign: i32| {
             let layer = if sign > 0 { n[axis] } else { 1 };
+            let populations = chosen(sign);
             let mut values = Vec::new();
             for (xt, line) in cells(layer) {
-                for &i in &chosen(sign) {
+                for &i in &populations {
                     values.push(f.data()[f.index(i, xt, line)].f64());
                 }
             }
