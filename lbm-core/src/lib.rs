@@ -41,6 +41,7 @@ mod lane_math;
 pub mod lattice;
 pub mod moments;
 pub mod populations;
+mod prefetch;
 pub mod real;
 pub mod simulation;
 pub mod storage;

@@ -13,6 +13,10 @@ use crate::moments;
 use crate::real::Real;
 use crate::storage::Stored;
 
+/// How many lines ahead the x wrap asks for the values it copies (two: about 40 KiB of D3Q19
+/// f64 at 128 cells a row in flight while a line's ten copies are made).
+const WRAP_AHEAD: usize = 2;
+
 /// The populations f_i of every cell of a grid, halo included, in line layout (see
 /// [`crate::grid`]), computed in `T` and stored as `S` ([`Stored`]: as they are by default, or
 /// in less precision, shifted by their weights).
@@ -301,22 +305,46 @@ impl<L: Lattice, T: Real, S: Stored<T>> Populations<L, T, S> {
     /// populations the pull reads there are copied (those with c_x = +1 on the left, -1 on the
     /// right).
     pub fn wrap_x(&mut self) {
+        use rayon::prelude::*;
         let nx = self.grid.nx();
-        for r in 0..self.grid.lines() {
-            for i in 0..L::Q {
-                let (from, to) = match L::C[i][0] {
+        let lines = self.grid.lines() as isize;
+        let (stride, start) = (self.row_stride, self.row_start());
+        // Each copy stays inside one storage row: for population i, the slot it is kept in, how
+        // far its storage line lies from its logical line, and the positions copied, all fixed
+        // by the layout. Lines then go in parallel, each touching only its own rows.
+        let copies: Vec<(usize, isize, usize, usize)> = (0..L::Q)
+            .filter_map(|i| {
+                let c = L::C[i];
+                let (from, to) = match c[0] {
                     1 => (nx, 0),
                     -1 => (1, nx + 1),
-                    _ => continue,
+                    _ => return None,
                 };
-                if !self.has_line(i, r) {
-                    continue;
+                let (slot, line_shift, x_shift) = match self.layout {
+                    Layout::Plain => (i, 0, 0),
+                    Layout::Swapped => (L::OPPOSITE[i], 0, 0),
+                    Layout::Pushed => (i, self.grid.line_shift(c), c[0] as isize),
+                };
+                let at = |xt: usize| ((start + xt) as isize + x_shift) as usize;
+                Some((slot * stride, line_shift, at(from), at(to)))
+            })
+            .collect();
+        self.data_mut()
+            .par_chunks_mut(L::Q * stride)
+            .with_min_len(1024)
+            .enumerate()
+            .for_each(|(line, storage)| {
+                for &(row, _, from, to) in &copies {
+                    // The wrap waits on memory: every copy is two cache lines a line apart.
+                    crate::prefetch::prefetch(storage, WRAP_AHEAD * L::Q * stride + row + from);
+                    crate::prefetch::prefetch(storage, WRAP_AHEAD * L::Q * stride + row + to);
                 }
-                let (from, to) = (self.index(i, from, r), self.index(i, to, r));
-                let data = self.data_mut();
-                data[to] = data[from];
-            }
-        }
+                for &(row, line_shift, from, to) in &copies {
+                    if (0..lines).contains(&(line as isize - line_shift)) {
+                        storage[row + to] = storage[row + from];
+                    }
+                }
+            });
     }
 
     /// Periodic across `axis` (1: y, 2: z): copies the runs [`Self::face_runs`] lists.

@@ -25,6 +25,7 @@ use crate::grid::Grid;
 use crate::lane::Lane;
 use crate::lattice::Lattice;
 use crate::populations::{Layout, Populations};
+use crate::prefetch;
 use crate::real::Real;
 use crate::storage::Stored;
 
@@ -143,6 +144,8 @@ pub fn stream_collide_in_place<L, T, S, C, F>(
     let level = fearless_simd::Level::new();
     let layout = f.layout();
     let min_lines = min_lines(&grid);
+    let buffer_bytes = core::mem::size_of_val(f.data());
+    let prefetch = prefetch::wanted::<S>(grid.nx(), prefetch::IN_PLACE_ROW_BYTES, buffer_bytes);
     // Both steps read population i from slot i and write f*_i to slot opp(i) of `rows`; the
     // pushing step lays its rows out so that this holds and shifts the read back by c_i and the
     // write forward by c_i (`shift` 1, the local step 0). One kernel serves both steps.
@@ -152,6 +155,8 @@ pub fn stream_collide_in_place<L, T, S, C, F>(
             r,
             first,
             shift,
+            stride,
+            prefetch,
         };
         match kernel {
             Kernel::Scalar => {
@@ -239,6 +244,11 @@ pub fn stream_collide<L, T, S, C, F>(
     let src = src.data();
     let level = fearless_simd::Level::new();
     let min_lines = min_lines(&grid);
+    let prefetch = prefetch::wanted::<S>(
+        grid.nx(),
+        prefetch::PULL_ROW_BYTES,
+        core::mem::size_of_val(src),
+    );
     dst.data_mut()
         .par_chunks_mut(len)
         .with_min_len(min_lines)
@@ -253,6 +263,7 @@ pub fn stream_collide<L, T, S, C, F>(
                 r,
                 row_stride,
                 interior_start,
+                prefetch,
             };
             match kernel {
                 Kernel::Scalar => {
@@ -276,6 +287,8 @@ struct Line<'a, S> {
     r: usize,
     row_stride: usize,
     interior_start: usize,
+    /// Whether to ask for the next line's source rows ([`prefetch::wanted`]).
+    prefetch: bool,
 }
 
 impl<S> Line<'_, S> {
@@ -335,8 +348,16 @@ impl<S> Line<'_, S> {
             *slot = &mut row[first..first + nx];
         }
         assert!(rows[..L::Q].iter().all(|row| row.len() == nx));
+        // The next line's sources and destinations lie one line of storage further.
+        let next_line = L::Q * stride;
         let mut k = k0;
         while k + V::LANES <= nx {
+            if self.prefetch && prefetch::opens_cache_line::<S>(k, V::LANES) {
+                L::for_each_direction(
+                    #[inline(always)]
+                    |i| prefetch::prefetch(sources[i], next_line + k),
+                );
+            }
             let mut f = L::pops_from_fn(|_| V::splat(token, T::zero()));
             L::for_each_direction(
                 #[inline(always)]
@@ -365,6 +386,9 @@ struct InPlaceLine<'a> {
     r: usize,
     first: usize,
     shift: usize,
+    stride: usize,
+    /// Whether to ask for the next line's rows ([`prefetch::wanted`]).
+    prefetch: bool,
 }
 
 impl InPlaceLine<'_> {
@@ -427,8 +451,16 @@ impl InPlaceLine<'_> {
         } else {
             (0, 0)
         };
+        // The next line's rows lie one line of storage further, in both steps.
+        let next_line = L::Q * self.stride + at;
         let mut k = k0;
         while k + V::LANES <= nx {
+            if self.prefetch && prefetch::opens_cache_line::<S>(k, V::LANES) {
+                L::for_each_direction(
+                    #[inline(always)]
+                    |i| prefetch::prefetch(rows[i], next_line + k),
+                );
+            }
             let mut f = L::pops_from_fn(|_| V::splat(token, T::zero()));
             L::for_each_direction(
                 #[inline(always)]

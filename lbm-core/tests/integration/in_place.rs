@@ -106,6 +106,21 @@ fn in_place_streaming_gives_the_two_lattice_populations_bit_for_bit() {
 }
 
 /// The in-place scheme holds one buffer and its split over threads does not change a bit.
+/// Populations beyond the cache (two lattices of 18 MB) with rows of 37 cells: the kernels ask
+/// for the next lines ahead, and the x wrap of 1764 lines is split between two threads.
+#[test]
+fn beyond_the_cache_in_place_still_gives_the_two_lattice_populations_bit_for_bit() {
+    let grid = Grid::new_3d(37, 40, 40).unwrap();
+    let differ = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap()
+        .install(|| {
+            bits_that_differ::<D3Q19, f64, _>(grid, Bgk::new(0.6).unwrap(), Kernel::Simd, true, 3)
+        });
+    assert_eq!(differ, 0);
+}
+
 #[test]
 fn in_place_results_do_not_depend_on_the_thread_count() {
     let grid = Grid::new_2d(256, 130).unwrap();
