@@ -196,6 +196,31 @@ impl Report {
                 s.push_str(&format!("  {row}\n"));
             }
         }
+        if let Some(scaling) = self.details.get("scaling") {
+            let column = |key: &str| -> Vec<f64> {
+                scaling[key]
+                    .as_array()
+                    .map(|a| a.iter().filter_map(|v| v.as_f64()).collect())
+                    .unwrap_or_default()
+            };
+            let (threads, mlups) = (column("threads"), column("mlups"));
+            let (speedup, efficiency) = (column("speedup"), column("efficiency"));
+            s.push_str(&format!(
+                "scaling (medians of {} rounds):\n  threads      MLUPS  speedup  efficiency\n",
+                scaling["rounds"]
+            ));
+            for k in 0..threads
+                .len()
+                .min(mlups.len())
+                .min(speedup.len())
+                .min(efficiency.len())
+            {
+                s.push_str(&format!(
+                    "  {:>7} {:>10.1} {:>8.2} {:>11.2}\n",
+                    threads[k], mlups[k], speedup[k], efficiency[k]
+                ));
+            }
+        }
         if let Some(h) = self.details.get("health_failure") {
             s.push_str(&format!("health: {h}\n"));
         }

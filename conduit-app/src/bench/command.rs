@@ -4,7 +4,7 @@ use std::path::Path;
 
 use anyhow::{Context, Result, bail};
 
-use super::{Bench, default_steps, report, scene_report};
+use super::{Bench, default_steps, report, scaling, scene_report};
 use crate::dispatch::{LatticeArg, PrecisionArg, StorageArg, dispatch, dispatch_2d};
 use crate::report::{Provenance, Report};
 use crate::run::Run;
@@ -56,6 +56,11 @@ pub struct Args {
     /// shifted by the lattice weights and computed in the --precision.
     #[arg(long, value_enum)]
     pub storage: Option<StorageArg>,
+    /// Also run the box on 1, 2, 4, ... threads up to --threads, each count in a pool of its
+    /// own, three rounds alternating the counts: `details.scaling` holds per count the median
+    /// MLUPS, the speedup over one thread and the parallel efficiency (speedup / threads).
+    #[arg(long, conflicts_with = "scene")]
+    pub scaling: bool,
     /// Operator options.
     #[command(flatten)]
     pub op: OperatorArgs,
@@ -127,6 +132,12 @@ fn bench_box(a: &Args) -> Result<Report> {
     let cells =
         usize::try_from(cells).context("the box has more cells than this machine can address")?;
     let steps = a.steps.unwrap_or_else(|| default_steps(cells));
+    if a.scaling && crate::ranks::count() > 1 {
+        bail!(
+            "--scaling measures threads within one rank, and this runs on {} MPI ranks: run it without mpirun (or with mpirun -n 1)",
+            crate::ranks::count()
+        );
+    }
     let job = Bench {
         n: a.n,
         shape,
@@ -135,8 +146,17 @@ fn bench_box(a: &Args) -> Result<Report> {
         streaming: a.op.streaming.into(),
         storage,
     };
-    let run = dispatch(a.lattice, a.op.precision, sp, job)?;
+    let run = dispatch(a.lattice, a.op.precision, sp, job.clone())?;
     let mut report = report(&run, a.n, steps);
     report.stamp(&a.op.provenance(a.lattice));
+    if a.scaling {
+        let threads = rayon::current_num_threads();
+        let points = scaling::measure(threads, || {
+            Ok(dispatch(a.lattice, a.op.precision, sp, job.clone())?.mlups)
+        })?;
+        if let Some(details) = report.details.as_object_mut() {
+            details.insert("scaling".into(), scaling::details(&points));
+        }
+    }
     Ok(report)
 }

@@ -5,6 +5,7 @@ pub mod command;
 #[cfg(feature = "mpi")]
 pub mod decomposed;
 pub mod median;
+pub mod scaling;
 pub mod scene;
 
 use std::time::Instant;
@@ -65,6 +66,7 @@ pub fn default_steps(cells: usize) -> u64 {
 }
 
 /// The kernel benchmark job.
+#[derive(Clone, Debug)]
 pub struct Bench {
     /// Cells per axis.
     pub n: usize,

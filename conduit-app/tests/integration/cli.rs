@@ -87,6 +87,80 @@ fn bench_reports_mlups() {
     assert!(v["details"].get("exchange_seconds_per_step").is_none());
 }
 
+/// `--scaling`: the box on every thread count up to --threads, three rounds each; the medians,
+/// speedups and efficiencies follow from the rounds' MLUPS.
+#[test]
+fn bench_reports_its_scaling_when_asked() {
+    let out = conduit(&[
+        "bench",
+        "--n",
+        "64",
+        "--steps",
+        "5",
+        "--threads",
+        "2",
+        "--scaling",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    let v: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
+    let s = &v["details"]["scaling"];
+    assert_eq!(s["threads"], serde_json::json!([1, 2]));
+    assert_eq!(s["rounds"], 3);
+    let numbers = |key: &str| -> Vec<f64> {
+        s[key]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect()
+    };
+    let (mlups, speedup, efficiency) =
+        (numbers("mlups"), numbers("speedup"), numbers("efficiency"));
+    for (k, runs) in s["runs"].as_array().unwrap().iter().enumerate() {
+        let mut runs: Vec<f64> = runs
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        assert_eq!(runs.len(), 3);
+        assert!(runs.iter().all(|&m| m > 0.0 && m.is_finite()));
+        runs.sort_by(f64::total_cmp);
+        assert_eq!(mlups[k], runs[1], "the median of three rounds");
+        assert!((speedup[k] - mlups[k] / mlups[0]).abs() < 1e-12);
+        assert!((efficiency[k] - speedup[k] / (k + 1) as f64).abs() < 1e-12);
+    }
+    assert_eq!(speedup[0], 1.0);
+    // The table says the same.
+    let out = conduit(&[
+        "bench",
+        "--n",
+        "32",
+        "--steps",
+        "5",
+        "--threads",
+        "2",
+        "--scaling",
+    ]);
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("scaling (medians of 3 rounds):"), "{text}");
+    assert!(
+        text.lines().any(|l| l.trim_start().starts_with("2 ")),
+        "{text}"
+    );
+    // Asked for only: a plain bench has no scaling.
+    let out = conduit(&["bench", "--n", "32", "--steps", "5", "--json"]);
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    let v: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
+    assert!(v["details"].get("scaling").is_none());
+}
+
 /// `--nx --ny`: a conduit-shaped periodic box, so a scene's MLUPS compare on the same grid.
 #[test]
 fn bench_takes_a_rectangular_box() {
@@ -139,6 +213,7 @@ fn bad_input_exits_nonzero_with_a_clear_message() {
         "cannot be used with",
     );
     rejects(&["bench", "--rounds", "7"], "--scene");
+    rejects(&["bench", "--scene", &scene, "--scaling"], "--scaling");
     rejects(
         &["bench", "--precision", "f32", "--storage", "f64"],
         "--storage = f64 is out of range for --precision f32",
