@@ -308,36 +308,35 @@ impl<L: Lattice, T: Real, S: Stored<T>> Populations<L, T, S> {
         use rayon::prelude::*;
         let nx = self.grid.nx();
         let lines = self.grid.lines() as isize;
-        let (stride, start) = (self.row_stride, self.row_start());
-        // Each copy stays inside one storage row: for population i, the slot it is kept in, how
-        // far its storage line lies from its logical line, and the positions copied, all fixed
-        // by the layout. Lines then go in parallel, each touching only its own rows.
+        let (stride, line_len) = (self.row_stride, L::Q * self.row_stride);
+        // Each copy stays inside one storage row, and where that row lies relative to the
+        // logical line is the same on every line: read it off `index` (the one place the
+        // layouts are mapped) on a middle line, whose neighbours through any c_i exist. Lines
+        // then go in parallel, each touching only its own rows.
+        let middle = self.grid.lines() / 2;
         let copies: Vec<(usize, isize, usize, usize)> = (0..L::Q)
             .filter_map(|i| {
-                let c = L::C[i];
-                let (from, to) = match c[0] {
+                let (from, to) = match L::C[i][0] {
                     1 => (nx, 0),
                     -1 => (1, nx + 1),
                     _ => return None,
                 };
-                let (slot, line_shift, x_shift) = match self.layout {
-                    Layout::Plain => (i, 0, 0),
-                    Layout::Swapped => (L::OPPOSITE[i], 0, 0),
-                    Layout::Pushed => (i, self.grid.line_shift(c), c[0] as isize),
-                };
-                let at = |xt: usize| ((start + xt) as isize + x_shift) as usize;
-                Some((slot * stride, line_shift, at(from), at(to)))
+                let (from, to) = (self.index(i, from, middle), self.index(i, to, middle));
+                debug_assert_eq!(from / stride, to / stride, "a wrap copy leaves its row");
+                let line_shift = (from / line_len) as isize - middle as isize;
+                let row = from % line_len / stride * stride;
+                Some((row, line_shift, from % line_len - row, to % line_len - row))
             })
             .collect();
         self.data_mut()
-            .par_chunks_mut(L::Q * stride)
+            .par_chunks_mut(line_len)
             .with_min_len(1024)
             .enumerate()
             .for_each(|(line, storage)| {
                 for &(row, _, from, to) in &copies {
                     // The wrap waits on memory: every copy is two cache lines a line apart.
-                    crate::prefetch::prefetch(storage, WRAP_AHEAD * L::Q * stride + row + from);
-                    crate::prefetch::prefetch(storage, WRAP_AHEAD * L::Q * stride + row + to);
+                    crate::prefetch::prefetch(storage, WRAP_AHEAD * line_len + row + from);
+                    crate::prefetch::prefetch(storage, WRAP_AHEAD * line_len + row + to);
                 }
                 for &(row, line_shift, from, to) in &copies {
                     if (0..lines).contains(&(line as isize - line_shift)) {
