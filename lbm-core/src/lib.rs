@@ -42,6 +42,7 @@ pub mod lattice;
 pub mod moments;
 pub mod populations;
 mod prefetch;
+mod pushing;
 pub mod real;
 pub mod simulation;
 pub mod storage;

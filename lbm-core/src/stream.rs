@@ -26,6 +26,7 @@ use crate::lane::Lane;
 use crate::lattice::Lattice;
 use crate::populations::{Layout, Populations};
 use crate::prefetch;
+use crate::pushing::OwnedRows;
 use crate::real::Real;
 use crate::storage::Stored;
 
@@ -193,26 +194,13 @@ pub fn stream_collide_in_place<L, T, S, C, F>(
         Layout::Swapped => {
             // Pushing: line r owns row j of line r + c_j for every j; it reads f_i from the row it
             // owns for opp(i) (that of line r - c_i) and writes f*_i to the row it owns for i.
-            // That row for j sits in slot opp(j), so that f_i is read from slot i.
-            let mut all: Vec<Option<&mut [S]>> =
-                f.data_mut().chunks_exact_mut(stride).map(Some).collect();
-            let owned: Vec<(usize, [&mut [S]; MAX_Q])> = (0..grid.lines())
-                .filter(|&r| grid.is_interior_line(r))
-                .map(|r| {
-                    let mut rows: [&mut [S]; MAX_Q] = Default::default();
-                    for j in 0..L::Q {
-                        let line = (r as isize + grid.line_shift(L::C[j])) as usize;
-                        rows[L::OPPOSITE[j]] = all[line * L::Q + j]
-                            .take()
-                            .expect("each storage row belongs to one line of cells");
-                    }
-                    (r, rows)
-                })
-                .collect();
-            owned
-                .into_par_iter()
-                .with_min_len(min_lines)
-                .for_each(|(r, mut rows)| run(r, &mut rows, 1));
+            // That row for j sits in slot opp(j), so that f_i is read from slot i. The rows are
+            // disjoint between lines; `OwnedRows` hands them out without lists of handles.
+            OwnedRows::new(f.data_mut(), stride).for_each_line::<L, _>(
+                &grid,
+                min_lines,
+                |r, rows| run(r, rows, 1),
+            );
             f.set_layout(Layout::Pushed);
         }
         Layout::Plain => panic!("the in-place step starts from the swapped layout"),
