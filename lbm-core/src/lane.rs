@@ -63,6 +63,9 @@ pub trait Lane:
     fn lt_select(self, rhs: Self, if_true: Self, if_false: Self) -> Self;
     /// Bit i set where lane i of `self` is below lane i of `rhs` (NaN compares false).
     fn lt_mask(self, rhs: Self) -> u64;
+    /// The instruction set these lanes run on (`None` for one cell), for conversions that have
+    /// their own instructions there (F16C's half precision).
+    fn level(token: Self::Token) -> Option<fearless_simd::Level>;
 }
 
 macro_rules! scalar_lane {
@@ -116,6 +119,10 @@ macro_rules! scalar_lane {
             #[inline(always)]
             fn lt_mask(self, rhs: Self) -> u64 {
                 u64::from(self < rhs)
+            }
+            #[inline(always)]
+            fn level(_: ()) -> Option<fearless_simd::Level> {
+                None
             }
         }
     };
@@ -196,6 +203,10 @@ macro_rules! simd_lane {
             fn lt_mask(self, rhs: Self) -> u64 {
                 use fearless_simd::{SimdBase, SimdMask};
                 self.0.simd_lt(rhs.0).to_bitmask()
+            }
+            #[inline(always)]
+            fn level(token: S) -> Option<fearless_simd::Level> {
+                Some(token.level())
             }
         }
 

@@ -112,24 +112,34 @@ impl Stored<f64> for f32 {
     }
 }
 
-// Half precision: the stored value is h = f16((f_i - w_i) * 2^15), rounded to nearest even.
-// The conversions are written out in integer operations without branches, which the compiler
-// vectorises over a block of cells (measured, D2Q9 f32 at 4096^2 on two threads: 259 MLUPS,
-// against 242 with F16C's instructions called per block through `core::arch`, which need
-// `unsafe`, and 169 with branch-free exact rounding of f16 subnormals). Multiplying the
-// deviation by 2^15 * 2^-112 = 2^-97 (exact, one rounding for the fused multiply-add) puts an
-// f16's exponent and mantissa at the top of an f32's exponent and mantissa fields, so h is the
-// f32's bits shifted right by 13, rounded to nearest even on the bits shifted out; f16
-// subnormals land on f32 subnormals, continuously. Where the deviation is that small (below
-// 2^-29, 1.9e-9) the multiply rounds first, to 2^-13 of an f16 subnormal's spacing, so a value
-// within that of a halfway point may round the other way: an error below 2^-39 (2e-12) in f_i.
+// Half precision: the stored value is h = f16(y), y = (f_i - w_i) 2^15 computed in f32 with one
+// rounding (a fused multiply-add; the scale is a power of two, so y is the f32 deviation scaled
+// exactly), then rounded to the nearest f16, ties to even, as IEEE 754 converts (F16C's
+// `vcvtps2ph`). SIMD blocks on x86-64 convert with F16C's instructions, chosen by the lanes' own
+// instruction-set token (AVX2 blocks of 8 f32, AVX-512 blocks of 16; a token exists only where
+// the CPU has been checked to have them, so there is no check per block). Everywhere else (a row's
+// scalar tail, the scalar kernel, other CPUs) the same rounding is written out in integer
+// operations without branches, which the compiler vectorises; both give the same bits for every
+// f32 (tested), so a run does not depend on where a row's blocks end. Measured, D2Q9 f32 / f16 at
+// 4096^2, two threads, in place, `conduit bench` alternated (docs/performance.md): see the
+// storage section there. Decoding is exact either way: h as f32, then h 2^-15 + w_i with one
+// rounding.
 
-/// 2^-97: the FP16S scale 2^15 and the exponent bias shift 2^-112 together.
-const F32_TO_HALF: f32 = f32::from_bits((127 - 97) << 23);
-/// 2^97, its inverse.
+/// 2^15, the FP16S scale.
+const HALF_SCALE: f32 = 32768.0;
+/// 2^-15, its inverse.
+const HALF_SCALE_INV: f32 = 1.0 / 32768.0;
+/// 2^97: an f16's bits shifted left by 13 read as an f32 are its value times 2^-112; times
+/// 2^97 they are the value times 2^-15 (exact, infinity stays infinite).
 const HALF_TO_F32: f32 = f32::from_bits((127 + 97) << 23);
 /// f16 bits of infinity: the exponent field all ones.
 const HALF_INFINITY: u32 = 0x7c00;
+/// f32 bits below which an f32 is an f16 subnormal: 2^-14, the smallest normal f16.
+const SMALLEST_NORMAL_HALF: u32 = 113 << 23;
+/// 0.5: added to a magnitude below 2^-14 it leaves the f16 subnormal's bits, rounded to nearest
+/// even by the addition itself, in the low mantissa bits (its ulp is 2^-24, the f16 subnormal
+/// spacing).
+const SUBNORMAL_MAGIC: u32 = 126 << 23;
 
 /// `a` where `condition` holds, else `b`, through a bit mask (which vectorises where a branch
 /// does not).
@@ -148,19 +158,31 @@ fn half_to_f32(h: u16, w: f32) -> f32 {
     let finite = magnitude << 13;
     let non_finite = 0x7f80_0000 | ((magnitude & 0x3ff) << 13);
     let bits = choose(magnitude >= HALF_INFINITY, non_finite, finite) | sign;
-    // The product by 2^97 is exact (infinity stays infinite): one rounding, in the addition.
     f32::from_bits(bits).mul_add(HALF_TO_F32, w)
 }
 
-/// The FP16S bits of population `x` of weight `w`, computed in f32: rounded to nearest even,
-/// overflow to infinity, NaN to NaN.
+/// The FP16S-scaled deviation (x - w) 2^15 of population `x` of weight `w`, in f32.
 #[inline(always)]
-fn f32_to_half(x: f32, w: f32) -> u16 {
-    let bits = x.mul_add(F32_TO_HALF, -w * F32_TO_HALF).to_bits();
+fn scaled_deviation(x: f32, w: f32) -> f32 {
+    x.mul_add(HALF_SCALE, -w * HALF_SCALE)
+}
+
+/// The f16 bits of `y`, rounded to nearest even (f16 subnormals included), overflow to
+/// infinity, NaN to a NaN: IEEE 754's conversion, in integer and one f32 addition.
+#[inline(always)]
+fn f32_to_half_bits(y: f32) -> u16 {
+    let bits = y.to_bits();
     let sign = (bits >> 16) & 0x8000;
     let magnitude = bits & 0x7fff_ffff;
-    let rounded = (magnitude + 0x0fff + ((magnitude >> 13) & 1)) >> 13;
-    let h = choose(magnitude > 0x7f80_0000, 0x7e00, rounded.min(HALF_INFINITY));
+    // A normal f16: the exponent rebiased (127 -> 15), the 13 bits shifted out rounded to even;
+    // a carry out of the mantissa moves to the next binade, and past the largest to infinity.
+    let rebiased = magnitude.wrapping_sub((127 - 15) << 23);
+    let normal = (rebiased.wrapping_add(0x0fff + ((magnitude >> 13) & 1)) >> 13).min(HALF_INFINITY);
+    let subnormal = (f32::from_bits(magnitude) + f32::from_bits(SUBNORMAL_MAGIC))
+        .to_bits()
+        .wrapping_sub(SUBNORMAL_MAGIC);
+    let finite = choose(magnitude < SMALLEST_NORMAL_HALF, subnormal, normal);
+    let h = choose(magnitude > 0x7f80_0000, 0x7e00, finite);
     (h | sign) as u16
 }
 
@@ -174,10 +196,133 @@ impl Stored<f32> for half::f16 {
     }
     #[inline(always)]
     fn encode(x: f32, w: f32) -> Self {
-        half::f16::from_bits(f32_to_half(x, w))
+        half::f16::from_bits(f32_to_half_bits(scaled_deviation(x, w)))
     }
     fn as_compute(_: &[Self]) -> Option<&[f32]> {
         None
+    }
+    #[inline(always)]
+    fn load_lanes<V: Lane<Scalar = f32>>(token: V::Token, values: &[Self], w: f32) -> V {
+        use half::slice::HalfFloatSliceExt;
+        let mut lanes = [0.0f32; MAX_LANES];
+        let (values, block) = (&values[..V::LANES], &mut lanes[..V::LANES]);
+        if f16c::widen(V::level(token), values.reinterpret_cast(), block) {
+            for x in block.iter_mut() {
+                *x = x.mul_add(HALF_SCALE_INV, w);
+            }
+        } else {
+            Self::decode_run(values, w, block);
+        }
+        V::load(token, &lanes)
+    }
+    #[inline(always)]
+    fn store_lanes<V: Lane<Scalar = f32>>(x: V, values: &mut [Self], w: f32) {
+        use half::slice::HalfFloatSliceExt;
+        let mut lanes = [0.0f32; MAX_LANES];
+        x.store(&mut lanes);
+        let block = &mut lanes[..V::LANES];
+        for y in block.iter_mut() {
+            *y = scaled_deviation(*y, w);
+        }
+        let out: &mut [u16] = values[..V::LANES].reinterpret_cast_mut();
+        if !f16c::narrow(V::level(x.token()), block, out) {
+            for (o, &y) in out.iter_mut().zip(block.iter()) {
+                *o = f32_to_half_bits(y);
+            }
+        }
+    }
+}
+
+/// F16C's conversions for whole SIMD blocks; each returns false (and does nothing) where the
+/// block's length and instruction set have none.
+#[cfg(target_arch = "x86_64")]
+mod f16c {
+    use core::arch::x86_64::{
+        _MM_FROUND_NO_EXC, _MM_FROUND_TO_NEAREST_INT, _mm256_cvtph_ps, _mm256_cvtps_ph,
+        _mm512_cvtph_ps, _mm512_cvtps_ph,
+    };
+    use fearless_simd::{Level, SimdBase, SimdFrom, f32x8, f32x16, u16x8, u16x16};
+
+    /// The f16 values of the bits `h` as f32 (exact) into `out`, of the same length.
+    #[inline(always)]
+    pub(super) fn widen(level: Option<Level>, h: &[u16], out: &mut [f32]) -> bool {
+        match (h.len(), level) {
+            (16, Some(level)) => {
+                let Some(avx512) = level.as_avx512() else {
+                    return false;
+                };
+                let bits = u16x16::from_slice(avx512, h).into();
+                // SAFETY: the Avx512 token exists only where the CPU has AVX-512F (checked at
+                // run time by fearless_simd), which `vcvtph2ps` on 512 bits needs.
+                #[allow(unsafe_code)]
+                let wide = unsafe { _mm512_cvtph_ps(bits) };
+                f32x16::simd_from(avx512, wide).store_slice(out);
+                true
+            }
+            (8, Some(level)) => {
+                let Some(avx2) = level.as_avx2() else {
+                    return false;
+                };
+                let bits = u16x8::from_slice(avx2, h).into();
+                // SAFETY: the Avx2 token exists only where the CPU has AVX2 and F16C (checked at
+                // run time by fearless_simd), which `vcvtph2ps` on 256 bits needs.
+                #[allow(unsafe_code)]
+                let wide = unsafe { _mm256_cvtph_ps(bits) };
+                f32x8::simd_from(avx2, wide).store_slice(out);
+                true
+            }
+            _ => false,
+        }
+    }
+
+    /// The f16 bits of `y` (rounded to nearest even, IEEE 754) into `out`, of the same length.
+    #[inline(always)]
+    pub(super) fn narrow(level: Option<Level>, y: &[f32], out: &mut [u16]) -> bool {
+        match (y.len(), level) {
+            (16, Some(level)) => {
+                let Some(avx512) = level.as_avx512() else {
+                    return false;
+                };
+                let wide = f32x16::from_slice(avx512, y).into();
+                // SAFETY: as in `widen`, the token proves AVX-512F.
+                #[allow(unsafe_code)]
+                let bits = unsafe {
+                    _mm512_cvtps_ph::<{ _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC }>(wide)
+                };
+                u16x16::simd_from(avx512, bits).store_slice(out);
+                true
+            }
+            (8, Some(level)) => {
+                let Some(avx2) = level.as_avx2() else {
+                    return false;
+                };
+                let wide = f32x8::from_slice(avx2, y).into();
+                // SAFETY: as in `widen`, the token proves F16C.
+                #[allow(unsafe_code)]
+                let bits = unsafe { _mm256_cvtps_ph::<_MM_FROUND_TO_NEAREST_INT>(wide) };
+                u16x8::simd_from(avx2, bits).store_slice(out);
+                true
+            }
+            _ => false,
+        }
+    }
+}
+
+/// Other CPUs: the integer conversions for every block.
+#[cfg(not(target_arch = "x86_64"))]
+mod f16c {
+    use fearless_simd::Level;
+
+    /// Never converts here.
+    #[inline(always)]
+    pub(super) fn widen(_: Option<Level>, _: &[u16], _: &mut [f32]) -> bool {
+        false
+    }
+
+    /// Never converts here.
+    #[inline(always)]
+    pub(super) fn narrow(_: Option<Level>, _: &[f32], _: &mut [u16]) -> bool {
+        false
     }
 }
 
@@ -193,7 +338,7 @@ impl Stored<f64> for half::f16 {
     }
     #[inline(always)]
     fn encode(x: f64, w: f64) -> Self {
-        half::f16::from_bits(f32_to_half((x - w) as f32, 0.0))
+        half::f16::from_bits(f32_to_half_bits(((x - w) as f32) * HALF_SCALE))
     }
     fn as_compute(_: &[Self]) -> Option<&[f64]> {
         None
@@ -250,17 +395,14 @@ mod tests {
 
         /// Populations round as IEEE 754 does (`half`'s own conversion, to nearest even) from
         /// their scaled deviation (x - w) 2^15, computed with one rounding, and decode exactly,
-        /// wherever that deviation is a normal f16 (the subnormals: the module's note). In f64
-        /// the deviation is rounded to f32 first.
+        /// f16 subnormals included (`tiny` reaches deviations of 2^-45, below the smallest
+        /// f16 subnormal's 2^-39). In f64 the deviation is rounded to f32 first.
         #[test]
-        fn half_conversions_round_as_ieee(w in 0.0f64..0.5, d in -1.9f64..1.9, tiny in -28i32..0) {
+        fn half_conversions_round_as_ieee(w in 0.0f64..0.5, d in -1.9f64..1.9, tiny in -45i32..0) {
             for d in [d, d * 2f64.powi(tiny)] {
                 let x = w + d;
                 let (x32, w32) = (x as f32, w as f32);
                 let y32 = x32.mul_add(32768.0, -w32 * 32768.0);
-                if y32.abs() < 2f32.powi(-14) {
-                    continue;
-                }
                 let h32 = <half::f16 as Stored<f32>>::encode(x32, w32);
                 prop_assert_eq!(h32.to_bits(), half::f16::from_f32(y32).to_bits());
                 prop_assert_eq!(Stored::<f32>::decode(h32, w32), h32.to_f32().mul_add(1.0 / 32768.0, w32));
@@ -294,6 +436,96 @@ mod tests {
             check::<f64, half::f16>(&values, w)?;
             check::<f32, half::f16>(&values, w)?;
             check::<f64, f64>(&values, w)?;
+        }
+    }
+
+    /// f32 values spread over every binade (every 4093rd bit pattern, both signs, and the
+    /// halfway points next to f16 subnormals and to the largest f16): the integer conversion
+    /// is IEEE 754's (`half::f16::from_f32`), NaN to a NaN.
+    #[test]
+    fn f32s_convert_to_half_as_ieee() {
+        for y in conversion_samples() {
+            let (ours, ieee) = (f32_to_half_bits(y), half::f16::from_f32(y));
+            if y.is_nan() {
+                assert!(half::f16::from_bits(ours).is_nan(), "{y:e}");
+            } else {
+                assert_eq!(ours, ieee.to_bits(), "{y:e}");
+            }
+        }
+    }
+
+    /// f32 values for the conversion tests: a stride through all bit patterns and the halfway
+    /// cases where f16 rounding turns (subnormal spacing 2^-24, normal spacing, overflow).
+    fn conversion_samples() -> Vec<f32> {
+        let mut samples: Vec<f32> = (0..=u32::MAX).step_by(4093).map(f32::from_bits).collect();
+        for k in 0..2048u32 {
+            let half_step = (k as f32 + 0.5) * 2f32.powi(-24);
+            samples.extend([
+                half_step,
+                -half_step,
+                2f32.powi(-14) - half_step.min(2f32.powi(-25)),
+            ]);
+        }
+        samples.extend([
+            65504.0,
+            65519.99,
+            65520.0,
+            65536.0,
+            f32::INFINITY,
+            f32::NAN,
+            0.0,
+            -0.0,
+        ]);
+        let blocks = samples.len().div_ceil(16) * 16;
+        samples.resize(blocks, 1.0);
+        samples
+    }
+
+    /// F16C's instructions, where this CPU has them, give the integer conversions' bits in
+    /// both directions, for every f16 and the f32 samples above, in blocks of 16 (AVX-512) and
+    /// of 8 (AVX2).
+    #[test]
+    fn f16c_blocks_match_the_integer_conversions() {
+        let level = fearless_simd::Level::new();
+        let every_half: Vec<u16> = (0..=u16::MAX).collect();
+        let samples = conversion_samples();
+        for width in [16, 8] {
+            let mut wide = [0.0f32; 16];
+            let mut converted = 0;
+            for h in every_half.chunks(width) {
+                if !f16c::widen(Some(level), h, &mut wide[..width]) {
+                    continue;
+                }
+                converted += 1;
+                for (&bits, &x) in h.iter().zip(&wide[..width]) {
+                    let ours = half_to_f32(bits, 0.0);
+                    let f16c = x * HALF_SCALE_INV;
+                    assert!(
+                        ours == f16c || (ours.is_nan() && f16c.is_nan()),
+                        "{bits:#06x}"
+                    );
+                }
+            }
+            let mut narrow = [0u16; 16];
+            for y in samples.chunks(width) {
+                if !f16c::narrow(Some(level), y, &mut narrow[..width]) {
+                    continue;
+                }
+                converted += 1;
+                for (&y, &bits) in y.iter().zip(&narrow[..width]) {
+                    if y.is_nan() {
+                        assert!(half::f16::from_bits(bits).is_nan(), "{y:e}");
+                    } else {
+                        assert_eq!(bits, f32_to_half_bits(y), "{y:e}");
+                    }
+                }
+            }
+            let expected = cfg!(target_arch = "x86_64")
+                && match width {
+                    16 => level.as_avx512().is_some(),
+                    _ => level.as_avx2().is_some(),
+                };
+            assert_eq!(converted > 0, expected, "width {width}");
         }
     }
 

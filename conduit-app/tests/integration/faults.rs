@@ -313,6 +313,31 @@ fn interrupted(args: &[&str], signal: &str, after: f64) -> Output {
         .spawn()
         .unwrap();
     std::thread::sleep(std::time::Duration::from_secs_f64(after));
+    signal_and_wait(child, signal)
+}
+
+/// `conduit ARGS` sent `signal` as soon as `ready` holds (polled every 5 ms; a run on a fast
+/// machine may finish before any fixed delay), or when it has run `limit` seconds.
+fn interrupted_when(args: &[&str], signal: &str, ready: impl Fn() -> bool, limit: f64) -> Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_conduit"))
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = std::time::Instant::now();
+    while !ready() && start.elapsed().as_secs_f64() < limit {
+        if child.try_wait().unwrap().is_some() {
+            // Finished before it was ready: the caller's checks on the status say so.
+            return child.wait_with_output().unwrap();
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    signal_and_wait(child, signal)
+}
+
+fn signal_and_wait(child: std::process::Child, signal: &str) -> Output {
     let status = Command::new("kill")
         .args([signal, &child.id().to_string()])
         .status()
@@ -371,8 +396,17 @@ fn a_killed_checkpointed_run_resumes_bit_for_bit() {
     let scene = write_scene(&dir, &toml::to_string(&v).unwrap());
     let cut = dir.join("cut");
     let c = cut.to_str().unwrap();
-    // SIGKILL: no clean stop, the checkpoints written so far are all there is.
-    let out = interrupted(
+    // SIGKILL: no clean stop, the checkpoints written so far are all there is. It is sent
+    // once the first checkpoint (step 100 of 3600) is there, so that the run is cut on any
+    // machine (a fixed 1.5 s let a fast one finish first).
+    let has_a_checkpoint = || {
+        std::fs::read_dir(&cut).is_ok_and(|entries| {
+            entries
+                .flatten()
+                .any(|e| e.path().extension().is_some_and(|x| x == "ckpt"))
+        })
+    };
+    let out = interrupted_when(
         &[
             "run",
             &scene,
@@ -383,7 +417,8 @@ fn a_killed_checkpointed_run_resumes_bit_for_bit() {
             "--quiet",
         ],
         "-KILL",
-        1.5,
+        has_a_checkpoint,
+        60.0,
     );
     assert_eq!(out.status.code(), None, "killed: {}", text(&out));
     let mut checkpoints: Vec<PathBuf> = std::fs::read_dir(&cut)
