@@ -303,17 +303,14 @@ fn a_diverging_explicit_model_stops_the_run_naming_model_and_disk() {
     );
 }
 
-/// Sends `signal` to the child after `after` seconds and returns its output.
-fn interrupted(args: &[&str], signal: &str, after: f64) -> Output {
-    let child = Command::new(env!("CARGO_BIN_EXE_conduit"))
-        .args(args)
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(std::time::Duration::from_secs_f64(after));
-    signal_and_wait(child, signal)
+/// Whether the run writing to `out` has written a field frame of step 2400 (a third of the
+/// default run's 7200 steps): it is running, with most of its steps still to go.
+fn wrote_the_frame_of_step_2400(out: &std::path::Path) -> bool {
+    std::fs::read_dir(out.join("fields")).is_ok_and(|entries| {
+        entries
+            .flatten()
+            .any(|e| e.file_name().to_string_lossy().contains("_00002400."))
+    })
 }
 
 /// `conduit ARGS` sent `signal` as soon as `ready` holds (polled every 5 ms; a run on a fast
@@ -347,13 +344,14 @@ fn signal_and_wait(child: std::process::Child, signal: &str) -> Output {
 }
 
 #[test]
-fn sigint_two_seconds_into_the_default_run_keeps_the_samples_so_far() {
+fn sigint_a_third_into_the_default_run_keeps_the_samples_so_far() {
     let dir = tmp("sigint");
     let o = dir.join("o");
-    let out = interrupted(
+    let out = interrupted_when(
         &["run", "--out", o.to_str().unwrap(), "--quiet"],
         "-INT",
-        2.0,
+        || wrote_the_frame_of_step_2400(&o),
+        60.0,
     );
     assert_eq!(out.status.code(), Some(130), "{}", text(&out));
     let summary: serde_json::Value =
@@ -374,10 +372,11 @@ fn sigint_two_seconds_into_the_default_run_keeps_the_samples_so_far() {
 fn sigterm_exits_143_with_the_outputs_written() {
     let dir = tmp("sigterm");
     let o = dir.join("o");
-    let out = interrupted(
+    let out = interrupted_when(
         &["--json", "run", "--out", o.to_str().unwrap(), "--quiet"],
         "-TERM",
-        1.5,
+        || wrote_the_frame_of_step_2400(&o),
+        60.0,
     );
     assert_eq!(out.status.code(), Some(143), "{}", text(&out));
     assert_eq!(json_last(&out)["details"]["interrupted"], "SIGTERM");
