@@ -119,11 +119,12 @@ impl Stored<f64> for f32 {
 // instruction-set token (AVX2 blocks of 8 f32, AVX-512 blocks of 16; a token exists only where
 // the CPU has been checked to have them, so there is no check per block). Everywhere else (a row's
 // scalar tail, the scalar kernel, other CPUs) the same rounding is written out in integer
-// operations without branches, which the compiler vectorises; both give the same bits for every
-// f32 (tested), so a run does not depend on where a row's blocks end. Measured, D2Q9 f32 / f16 at
-// 4096^2, two threads, in place, `conduit bench` alternated (docs/performance.md): see the
-// storage section there. Decoding is exact either way: h as f32, then h 2^-15 + w_i with one
-// rounding.
+// operations without branches, which the compiler vectorises; both give the same bits (tested on
+// a stride through every f32 binade and on the halfway cases), so a run does not depend on where
+// a row's blocks end. Measured (docs/performance.md, storage section): D2Q9 BGK f32 / f16 in
+// place at 4096^2 on two threads, 1027 MLUPS against 617 with f32 storage; the integer
+// conversions in every block ran 1.7-1.8x slower than the instructions. Decoding is exact
+// either way: h as f32, then h 2^-15 + w_i with one rounding.
 
 /// 2^15, the FP16S scale.
 const HALF_SCALE: f32 = 32768.0;
