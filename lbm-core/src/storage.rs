@@ -441,7 +441,7 @@ mod tests {
     }
 
     /// f32 values spread over every binade (every 4093rd bit pattern, both signs, and the
-    /// halfway points next to f16 subnormals and to the largest f16): the integer conversion
+    /// ties between neighbouring f16 in every binade, and the largest f16): the integer conversion
     /// is IEEE 754's (`half::f16::from_f32`), NaN to a NaN.
     #[test]
     fn f32s_convert_to_half_as_ieee() {
@@ -459,13 +459,17 @@ mod tests {
     /// cases where f16 rounding turns (subnormal spacing 2^-24, normal spacing, overflow).
     fn conversion_samples() -> Vec<f32> {
         let mut samples: Vec<f32> = (0..=u32::MAX).step_by(4093).map(f32::from_bits).collect();
+        // Ties between neighbouring subnormals (and in the lowest normal binade, same spacing).
         for k in 0..2048u32 {
             let half_step = (k as f32 + 0.5) * 2f32.powi(-24);
-            samples.extend([
-                half_step,
-                -half_step,
-                2f32.powi(-14) - half_step.min(2f32.powi(-25)),
-            ]);
+            samples.extend([half_step, -half_step]);
+        }
+        // Ties between neighbouring normal f16 in every binade, 2^-14 to 2^15.
+        for exponent in -14..=15 {
+            for k in (0..1024u32).step_by(7) {
+                let tie = ((1024 + k) as f32 + 0.5) * 2f32.powi(exponent - 10);
+                samples.extend([tie, -tie]);
+            }
         }
         samples.extend([
             65504.0,

@@ -334,6 +334,7 @@ fn interrupted_when(args: &[&str], signal: &str, ready: impl Fn() -> bool, limit
     signal_and_wait(child, signal)
 }
 
+/// Sends `signal` to `child` and returns its output once it has ended.
 fn signal_and_wait(child: std::process::Child, signal: &str) -> Output {
     let status = Command::new("kill")
         .args([signal, &child.id().to_string()])
