@@ -175,7 +175,7 @@ pub enum KernelArg {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
 pub enum StreamingArg {
-    /// In place where two lattices would take 16 MiB or more, two lattices below: the faster
+    /// In place where two lattices would take 1 MiB or more, two lattices below: the faster
     /// one at each size, measured (docs/performance.md).
     #[default]
     Auto,

@@ -49,6 +49,9 @@ pub trait Lane:
     fn min(self, other: Self) -> Self;
     /// Lane-wise square root.
     fn sqrt(self) -> Self;
+    /// Lane-wise `self * a + b` rounded once (a fused multiply-add), on every instruction set
+    /// and for one cell alike, so that a SIMD block and a row's scalar tail give the same bits.
+    fn mul_add(self, a: Self, b: Self) -> Self;
     /// Lane-wise absolute value.
     #[inline(always)]
     fn abs(self) -> Self {
@@ -103,6 +106,10 @@ macro_rules! scalar_lane {
             #[inline(always)]
             fn sqrt(self) -> Self {
                 <$t>::sqrt(self)
+            }
+            #[inline(always)]
+            fn mul_add(self, a: Self, b: Self) -> Self {
+                <$t>::mul_add(self, a, b)
             }
             #[inline(always)]
             fn ln(self) -> Self {
@@ -174,6 +181,11 @@ macro_rules! simd_lane {
             #[inline(always)]
             fn sqrt(self) -> Self {
                 Self(fearless_simd::SimdFloat::sqrt(self.0))
+            }
+            #[inline(always)]
+            fn mul_add(self, a: Self, b: Self) -> Self {
+                // The precise form: one rounding also where the CPU has no FMA (emulated there).
+                Self(fearless_simd::SimdFloat::mul_add_precise(self.0, a.0, b.0))
             }
             #[inline(always)]
             fn ln(self) -> Self {
@@ -312,4 +324,85 @@ pub fn lane_sum<V: Lane>(v: V) -> V::Scalar {
         s += v.lane(i);
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{Lane, SimdF32, SimdF64};
+    use fearless_simd::{Level, Simd, dispatch};
+
+    /// Triples where a * b + c rounded once differs from the product rounded first (products
+    /// with low bits that the sum cancels), plus ordinary ones and signed zeros.
+    fn triples() -> Vec<[f64; 3]> {
+        let mut t = vec![[0.0, 5.0, -0.0], [-0.0, 1.0, 0.0], [1.5, -2.0, 3.0]];
+        for k in 1..200 {
+            let a = 1.0 + k as f64 * f64::EPSILON * 3.0;
+            let b = 1.0 - k as f64 * f64::EPSILON * 5.0;
+            // c = -(a b rounded): the fused result is the product's rounding error.
+            t.push([a, b, -(a * b)]);
+            t.push([a * 0.37, -b * 1e-3, 0.25 / k as f64]);
+        }
+        t
+    }
+
+    fn check<S: Simd>(simd: S) {
+        let t = triples();
+        let lanes = <SimdF64<S> as Lane>::LANES;
+        for chunk in t.chunks(lanes) {
+            let column = |j: usize| -> Vec<f64> {
+                let mut v = vec![0.0; lanes];
+                for (k, x) in chunk.iter().enumerate() {
+                    v[k] = x[j];
+                }
+                v
+            };
+            let (a, b, c) = (column(0), column(1), column(2));
+            let got = SimdF64::<S>::load(simd, &a)
+                .mul_add(SimdF64::load(simd, &b), SimdF64::load(simd, &c));
+            for k in 0..chunk.len() {
+                let want = a[k].mul_add(b[k], c[k]);
+                assert_eq!(got.lane(k).to_bits(), want.to_bits(), "f64 {:?}", chunk[k]);
+                assert_eq!(Lane::mul_add(a[k], b[k], c[k]).to_bits(), want.to_bits());
+            }
+        }
+        let lanes32 = <SimdF32<S> as Lane>::LANES;
+        let t32: Vec<[f32; 3]> = t
+            .iter()
+            .map(|x| {
+                let (a, b) = (x[0] as f32, x[1] as f32);
+                [a, b, if x[2] == -(x[0] * x[1]) { -(a * b) } else { x[2] as f32 }]
+            })
+            .collect();
+        for chunk in t32.chunks(lanes32) {
+            let column = |j: usize| -> Vec<f32> {
+                let mut v = vec![0.0; lanes32];
+                for (k, x) in chunk.iter().enumerate() {
+                    v[k] = x[j];
+                }
+                v
+            };
+            let (a, b, c) = (column(0), column(1), column(2));
+            let got = SimdF32::<S>::load(simd, &a)
+                .mul_add(SimdF32::load(simd, &b), SimdF32::load(simd, &c));
+            for k in 0..chunk.len() {
+                let want = a[k].mul_add(b[k], c[k]);
+                assert_eq!(got.lane(k).to_bits(), want.to_bits(), "f32 {:?}", chunk[k]);
+            }
+        }
+        // The cancelling triples do tell a fused result from an unfused one.
+        let [a, b, c] = t[3];
+        assert_ne!(a.mul_add(b, c), a * b + c);
+    }
+
+    #[test]
+    fn simd_mul_add_rounds_once_as_the_scalar_does_on_this_machine() {
+        let level = Level::new();
+        dispatch!(level, simd => check(simd));
+    }
+
+    #[test]
+    fn simd_mul_add_rounds_once_at_the_baseline_level() {
+        let level = Level::baseline();
+        dispatch!(level, simd => check(simd));
+    }
 }

@@ -24,12 +24,16 @@ pub(crate) fn short_rows<S>(nx: usize, limit: usize) -> bool {
     nx * core::mem::size_of::<S>() <= limit
 }
 
+/// Two buffers' bytes from which the populations no longer fit the cache (the 32 MiB L3 of
+/// the machine this was measured on, with room for the rest).
+const BEYOND_CACHE_BYTES: u128 = 16 << 20;
+
 /// Whether a step over one population buffer of `buffer_bytes` with rows of `nx` values of `S`
 /// asks for its next lines: rows at most `row_limit` bytes long, and populations that no longer
-/// fit the cache (two-lattice storage from [`crate::stream::IN_PLACE_FROM_BYTES`] on, the size
-/// measured there; in cache the requests only cost instructions: D2Q9 at 256^2 lost 5-10%).
+/// fit the cache (two buffers of [`BEYOND_CACHE_BYTES`] or more; in cache the requests only
+/// cost instructions: D2Q9 at 256^2 lost 5-10%).
 pub(crate) fn wanted<S>(nx: usize, row_limit: usize, buffer_bytes: usize) -> bool {
-    short_rows::<S>(nx, row_limit) && 2 * buffer_bytes as u128 >= crate::stream::IN_PLACE_FROM_BYTES
+    short_rows::<S>(nx, row_limit) && 2 * buffer_bytes as u128 >= BEYOND_CACHE_BYTES
 }
 
 /// Whether the block of `lanes` values that starts `k` values past a 64-byte aligned cell holds

@@ -72,12 +72,14 @@ pub enum Streaming {
 
 /// Bytes of two population buffers from which [`Streaming::Auto`] streams in place.
 ///
-/// Measured with `conduit bench` (D2Q9 BGK f64, alternating runs, a 2-core AMD EPYC with a
-/// 32 MiB L3): in place runs 1.3x faster at 1024^2 on one thread and 1.7x at 4096^2 on two,
-/// 1.2x at 512^2 (two lattices 38 MB), but 10-15% slower at 256^2 on two threads (9.4 MB,
-/// where two lattices still fit the cache and its shifted stores cost more than the bytes
-/// saved).
-pub const IN_PLACE_FROM_BYTES: u128 = 16 << 20;
+/// Measured with `conduit bench` (D2Q9 f64, BGK and KBC, the two schemes alternated, medians of
+/// three; a 2-core AMD EPYC with AVX-512, 1 MiB of L2 per core, 32 MiB of L3, 2026-12-24): in
+/// place runs 1.07-1.47x faster from 96^2 (two lattices 1.3 MB) up, 256^2 and the default
+/// scene's 1000 x 50 included, and 0.90-0.95x at 64^2 (0.6 MB), where two lattices sit in L2
+/// and the pushing step's short rows cost more than the bytes saved. (Earlier, on an AVX2
+/// machine and before the pushing step took its rows without lists, the crossover was near
+/// 16 MiB; docs/performance.md keeps both tables.)
+pub const IN_PLACE_FROM_BYTES: u128 = 1 << 20;
 
 impl Streaming {
     /// Short name, `"auto"`, `"two-lattice"` or `"in-place"`.

@@ -16,11 +16,9 @@
 use core::marker::PhantomData;
 
 use lbm_core::forcing::guo_source;
-use lbm_core::moments::{c_dot, collision_moments};
+use lbm_core::moments::{c_dot, density_momentum};
 use lbm_core::{Collision, Lane, Lattice, LbmError, Real};
-use num_traits::One;
 
-use crate::equilibrium::{EquilibriumForm, Polynomial};
 use crate::operator::EntropicError;
 
 /// KBC collision on D2Q9 with the polynomial equilibrium and Guo forcing (shear and conserved
@@ -29,9 +27,9 @@ use crate::operator::EntropicError;
 pub struct Kbc<T: Real> {
     tau: T,
     beta: T,
-    /// 1 / beta and 2 - 1 / beta, the coefficients of gamma (kept here: no division per cell).
-    inv_beta: T,
-    two_minus_inv_beta: T,
+    /// 1 - 2 beta, the factor of <Delta s|Delta h> / <Delta h|Delta h> in gamma beta (kept
+    /// here: no division per cell).
+    ratio_rate: T,
     _t: PhantomData<T>,
 }
 
@@ -47,8 +45,7 @@ impl<T: Real> Kbc<T> {
         Ok(Self {
             tau: T::c(tau),
             beta: T::c(0.5 / tau),
-            inv_beta: T::c(2.0 * tau),
-            two_minus_inv_beta: T::c(2.0 - 2.0 * tau),
+            ratio_rate: T::c(1.0 - 1.0 / tau),
             _t: PhantomData,
         })
     }
@@ -93,30 +90,6 @@ fn conserved<L: Lattice, V: Lane>(i: usize, momentum_neq: Option<&[V; 3]>, zero:
     }
 }
 
-/// `out_i = prod_{j != i} x_j` for every direction, from prefix and suffix products.
-#[inline(always)]
-fn products_of_the_others<L: Lattice, V: Lane>(x: &L::Pops<V>) -> L::Pops<V> {
-    let one = V::splat(x[0].token(), V::Scalar::one());
-    // prefix[i] = x_0 ... x_(i-1); the suffix runs from the last direction down.
-    let mut prefix = L::pops_from_fn(|_| one);
-    for i in 1..L::Q {
-        prefix[i] = if i == 1 {
-            x[0]
-        } else {
-            prefix[i - 1] * x[i - 1]
-        };
-    }
-    let mut out = prefix;
-    let mut suffix: Option<V> = None;
-    for i in (0..L::Q).rev() {
-        if let Some(s) = suffix {
-            out[i] = if i == 0 { s } else { prefix[i] * s };
-        }
-        suffix = Some(suffix.map_or(x[i], |s| s * x[i]));
-    }
-    out
-}
-
 impl<L: Lattice, T: Real> Collision<L, T> for Kbc<T> {
     fn name(&self) -> &'static str {
         "kbc"
@@ -128,23 +101,70 @@ impl<L: Lattice, T: Real> Collision<L, T> for Kbc<T> {
 
     #[inline(always)]
     fn collide<V: Lane<Scalar = T>>(&self, f: &mut L::Pops<V>, force: Option<&[V; 3]>) {
-        let (rho, u, u_dot_f3) = collision_moments::<L, V>(f, force);
-        let feq = Polynomial::equilibrium::<L, V>(rho, &u);
-        let zero = V::splat(rho.token(), T::zero());
+        let (rho, mut j) = density_momentum::<L, V>(f);
+        let token = rho.token();
+        let splat = |x: f64| V::splat(token, T::c(x));
+        let zero = splat(0.0);
+        // Guo's velocity holds half the force: j + F/2.
+        if let Some(force) = force {
+            for a in 0..L::D {
+                j[a] = force[a].mul_add(splat(0.5), j[a]);
+            }
+        }
+        let inv_rho = splat(1.0) / rho;
+        // The polynomial equilibrium as f^eq_i = (w_i / rho) G_i with
+        // G_i = rho^2 - 3/2 j.j + c_i.j (3 rho + 9/2 c_i.j): polynomial in rho and j, so the
+        // entropic weights 1 / f^eq_i (up to the common factor rho) need not wait for 1 / rho.
+        let mut base = rho * rho;
+        for ja in j.iter().take(L::D) {
+            base = (*ja * T::c(-1.5)).mul_add(*ja, base);
+        }
+        let (three_rho, four_half) = (rho * T::c(3.0), splat(4.5));
+        let g = L::pops_from_fn(
+            #[inline(always)]
+            |i| {
+                if L::C[i] == [0, 0, 0] {
+                    base
+                } else {
+                    let cj = c_dot::<L, V>(i, &j, zero);
+                    cj.mul_add(cj.mul_add(four_half, three_rho), base)
+                }
+            },
+        );
+        // f^eq_i itself is only ever subtracted: f_i - f^eq_i in one fused step.
+        let w_over_rho = L::pops_from_fn(
+            #[inline(always)]
+            |i| inv_rho * T::c(L::W[i]),
+        );
+        let forcing = force.map(|force| {
+            let mut u = [zero; 3];
+            for a in 0..L::D {
+                u[a] = j[a] * inv_rho;
+            }
+            let mut u_dot_f = u[0] * force[0];
+            for a in 1..L::D {
+                u_dot_f += u[a] * force[a];
+            }
+            (force, u, u_dot_f * T::c(3.0))
+        });
         // Non-equilibrium part and its deviatoric stress.
-        let mut neq = feq;
+        let mut neq = g;
         let (mut normal, mut off_diagonal) = (zero, zero);
         L::for_each_direction(
             #[inline(always)]
             |i| {
-                let d = f[i] - feq[i];
+                let d = (-g[i]).mul_add(w_over_rho[i], f[i]);
                 neq[i] = d;
                 let (a, b) = shear_basis::<L>(i);
-                if a != 0.0 {
-                    normal += d * T::c(4.0 * a);
+                if a > 0.0 {
+                    normal += d;
+                } else if a < 0.0 {
+                    normal -= d;
                 }
-                if b != 0.0 {
-                    off_diagonal += d * T::c(4.0 * b);
+                if b > 0.0 {
+                    off_diagonal += d;
+                } else if b < 0.0 {
+                    off_diagonal -= d;
                 }
             },
         );
@@ -170,20 +190,20 @@ impl<L: Lattice, T: Real> Collision<L, T> for Kbc<T> {
             (normal * T::c(0.25), off_diagonal * T::c(0.25));
         let shear_i = |i: usize| shear::<L, V>(i, normal_quarter, off_diagonal_quarter, zero);
         // Entropic scalar products <Delta s | Delta h> and <Delta h | Delta h>, both with the
-        // weights 1 / f^eq_i. gamma needs only their ratio, so each weight is taken times the
-        // common factor prod_j (Q f^eq_j): weight_i = prod_{j != i} Q f^eq_j, from prefix and
-        // suffix products, with no division (Q f^eq_j ~ Q w_j rho is of order one, so the
-        // products neither overflow nor underflow).
+        // weights 1 / f^eq_i (f^eq floored at a tiny positive value: a lattice far beyond its
+        // Mach range can make the polynomial f^eq negative).
         let tiny = T::c(1e-30);
-        let scaled = L::pops_from_fn(
+        let floor = zero + tiny;
+        // rho / f^eq_i = (1 / w_i) / G_i: nine independent divisions. (Products of the other
+        // directions' G_j give the same ratio without them, and measured no faster.)
+        let weights = L::pops_from_fn(
             #[inline(always)]
-            |i| feq[i].max(zero + tiny) * T::c(L::Q as f64),
+            |i| splat(1.0 / L::W[i]) / g[i].max(floor),
         );
-        let weights = products_of_the_others::<L, V>(&scaled);
         // Delta h_i, kept in place of the non-equilibrium part. <Delta s | Delta h> is summed
         // per shear component, each direction's Delta s being +-N/4 or +-Pi_xy/4.
         let mut higher = neq;
-        let (mut along_normal, mut along_off_diagonal, mut hh) = (zero, zero, [zero; 2]);
+        let (mut along_normal, mut along_off_diagonal, mut hh) = (zero, zero, [zero; 3]);
         L::for_each_direction(
             #[inline(always)]
             |i| {
@@ -201,19 +221,17 @@ impl<L: Lattice, T: Real> Collision<L, T> for Kbc<T> {
                 } else if b < 0.0 {
                     along_off_diagonal -= hw;
                 }
-                hh[i % 2] += h * hw;
+                hh[i % 3] = h.mul_add(hw, hh[i % 3]);
             },
         );
-        let sh = normal_quarter * along_normal + off_diagonal_quarter * along_off_diagonal;
-        let hh = hh[0] + hh[1];
-        let (beta, inv_beta) = (self.beta, self.inv_beta);
-        // The tiny floor keeps gamma finite at equilibrium, where Delta h (and its weight in the
-        // collision) vanishes anyway; Cauchy-Schwarz bounds gamma Delta h by |Delta s| otherwise.
-        let gamma = -(sh / (hh + tiny)) * self.two_minus_inv_beta + inv_beta;
+        let sh = normal_quarter.mul_add(along_normal, off_diagonal_quarter * along_off_diagonal);
+        let hh = hh[0] + hh[1] + hh[2];
+        // gamma beta = 1 - (2 beta - 1) <Delta s|Delta h> / <Delta h|Delta h>; the tiny floor
+        // keeps it finite at equilibrium, where Delta h (and its weight in the collision)
+        // vanishes anyway; Cauchy-Schwarz bounds gamma Delta h by |Delta s| otherwise.
+        let gamma_beta = (sh / (hh + tiny)).mul_add(V::splat(token, self.ratio_rate), splat(1.0));
+        let beta = self.beta;
         let two_beta = beta * T::c(2.0);
-        // The higher moments keep 1 - gamma beta of their deviation (gamma = 2 is BGK).
-        let gamma_beta = gamma * beta;
-        let forcing = force.zip(u_dot_f3);
         let one = T::one();
         let (normal_rate, off_diagonal_rate) =
             (normal_quarter * two_beta, off_diagonal_quarter * two_beta);
@@ -221,11 +239,12 @@ impl<L: Lattice, T: Real> Collision<L, T> for Kbc<T> {
             #[inline(always)]
             |i| {
                 let relaxed_shear = shear::<L, V>(i, normal_rate, off_diagonal_rate, zero);
-                let mut post = f[i] - relaxed_shear - higher[i] * gamma_beta;
-                if let Some((force, u_dot_f3)) = forcing {
+                // The higher moments keep 1 - gamma beta of their deviation (gamma = 2 is BGK).
+                let mut post = (-higher[i]).mul_add(gamma_beta, f[i] - relaxed_shear);
+                if let Some((force, u, u_dot_f3)) = &forcing {
                     post -= conserved_i(i) * two_beta;
                     // Guo source at the BGK rate omega = 2 beta: (1 - beta) S_i.
-                    let src = guo_source::<L, V>(i, &u, force, u_dot_f3, zero);
+                    let src = guo_source::<L, V>(i, u, force, *u_dot_f3, zero);
                     post += src * ((one - beta) * T::c(L::W[i]));
                 }
                 f[i] = post;
@@ -251,19 +270,6 @@ mod tests {
             *fi += k;
         }
         f
-    }
-
-    #[test]
-    fn products_of_the_others_leave_out_their_own_factor() {
-        let x = [2.0, 0.5, 3.0, 0.25, 1.5, 4.0, 0.75, 1.25, 0.2];
-        let out = products_of_the_others::<D2Q9, f64>(&x);
-        for i in 0..9 {
-            let want: f64 = (0..9).filter(|&j| j != i).map(|j| x[j]).product();
-            assert!(
-                (out[i] - want).abs() <= 4.0 * f64::EPSILON * want,
-                "direction {i}"
-            );
-        }
     }
 
     /// KBC written out directly (Karlin, Boesch & Chikatamarla 2014, Eqs. 11-13): Delta s from
@@ -299,7 +305,7 @@ mod tests {
 
     #[test]
     fn matches_kbc_written_out_with_the_entropic_weights() {
-        // The kernel takes the weights 1 / f^eq_i up to a common factor (no division); gamma,
+        // The kernel takes the weights 1 / f^eq_i up to the common factor rho; gamma,
         // and so every post-collision population, must be that of the formula as written.
         for tau in [0.5005, 0.53, 0.8] {
             let op = Kbc::<f64>::new::<D2Q9>(tau).unwrap();

@@ -426,14 +426,16 @@ fn resume_after_a_checkpoint_is_bit_for_bit() {
 fn in_place_streaming_gives_the_same_run_byte_for_byte() {
     let dir = tmp("in-place");
     let text = std::fs::read_to_string(scene_path("small_viscous.toml")).unwrap();
-    let in_place = dir.join("in-place.toml");
-    std::fs::write(
-        &in_place,
-        text.replace("[lattice]\n", "[lattice]\nstreaming = \"in-place\"\n"),
-    )
-    .unwrap();
+    let scheme = |name: &str| {
+        let path = dir.join(format!("{name}.toml"));
+        let keyed = format!("[lattice]\nstreaming = \"{name}\"\n");
+        std::fs::write(&path, text.replace("[lattice]\n", &keyed)).unwrap();
+        path
+    };
+    // Both named: `auto` may take either at this size.
+    let (in_place, two_lattice) = (scheme("in-place"), scheme("two-lattice"));
     let (two, one) = (dir.join("two"), dir.join("one"));
-    let out = run_into(&scene_path("small_viscous.toml"), &two);
+    let out = run_into(two_lattice.to_str().unwrap(), &two);
     assert!(
         out.status.success(),
         "{}",

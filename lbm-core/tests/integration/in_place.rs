@@ -164,21 +164,21 @@ fn a_run_can_change_streaming_between_steps() {
     );
 }
 
-/// `Auto` (the default) streams in place from 16 MiB of two-lattice storage on and never
-/// allocates the second buffer there; smaller lattices keep two (faster while both fit in cache).
+/// `Auto` (the default) streams in place from 1 MiB of two-lattice storage on and never
+/// allocates the second buffer there; smaller lattices keep two (faster while both fit in L2).
 #[test]
 fn auto_streaming_is_decided_by_the_lattice_size() {
     let small =
-        Simulation::<D2Q9, f64, _>::new(Grid::new_2d(256, 256).unwrap(), Bgk::new(0.6).unwrap());
+        Simulation::<D2Q9, f64, _>::new(Grid::new_2d(64, 64).unwrap(), Bgk::new(0.6).unwrap());
     assert_eq!(small.streaming(), Streaming::TwoLattice);
     let mut large =
-        Simulation::<D2Q9, f64, _>::new(Grid::new_2d(1024, 300).unwrap(), Bgk::new(0.6).unwrap());
+        Simulation::<D2Q9, f64, _>::new(Grid::new_2d(256, 256).unwrap(), Bgk::new(0.6).unwrap());
     assert_eq!(large.streaming(), Streaming::InPlace);
     large.step();
     assert_eq!(large.populations().layout(), Layout::Pushed);
-    assert_eq!(Streaming::Auto.resolve(8 << 20), Streaming::InPlace);
+    assert_eq!(Streaming::Auto.resolve(512 << 10), Streaming::InPlace);
     assert_eq!(
-        Streaming::Auto.resolve((8 << 20) - 1),
+        Streaming::Auto.resolve((512 << 10) - 1),
         Streaming::TwoLattice
     );
     assert_eq!(
