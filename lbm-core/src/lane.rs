@@ -370,7 +370,15 @@ mod tests {
             .iter()
             .map(|x| {
                 let (a, b) = (x[0] as f32, x[1] as f32);
-                [a, b, if x[2] == -(x[0] * x[1]) { -(a * b) } else { x[2] as f32 }]
+                [
+                    a,
+                    b,
+                    if x[2] == -(x[0] * x[1]) {
+                        -(a * b)
+                    } else {
+                        x[2] as f32
+                    },
+                ]
             })
             .collect();
         for chunk in t32.chunks(lanes32) {
