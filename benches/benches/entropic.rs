@@ -1,7 +1,8 @@
 //! Cost of the entropic collision on the double shear layer at Re 30000 (the stability case of
-//! `conduit validate shear-layer`): BGK, entropic-selective (threshold 1e-2), the same with each
-//! SIMD block's lanes solved one at a time instead of together, and entropic-everywhere
-//! (threshold 0); one thread, one step from the same rolled-up state.
+//! `conduit validate shear-layer`): BGK, KBC (the entropic weights in closed form, no solve),
+//! entropic-selective (threshold 1e-2), the same with each SIMD block's lanes solved one at a
+//! time instead of together, and entropic-everywhere (threshold 0); one thread, one step from
+//! the same rolled-up state.
 //!
 //! `cargo bench -p benches --bench entropic`. Throughput is in lattice-node updates (Melem/s =
 //! MLUPS); ns per node = 1000 / MLUPS. BGK diverges on this case after ~1000 steps at N = 64, so
@@ -10,7 +11,7 @@
 use conduit_app::validate::shear_layer::ShearLayer;
 use criterion::{BatchSize, BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use lbm_core::{Bgk, Collision, D2Q9, Grid, Kernel, Populations, Simulation};
-use lbm_entropic::Entropic;
+use lbm_entropic::{Entropic, Kbc};
 use std::time::Duration;
 
 fn case(n: usize) -> ShearLayer {
@@ -69,6 +70,8 @@ fn entropic(c: &mut Criterion) {
         let state = rolled_up(n, 300 * n as u64 / 64);
         let bgk = Bgk::<f64>::new(tau).unwrap();
         bench_operator(&pool, &mut group, "bgk", n, bgk, &state);
+        let kbc = Kbc::<f64>::new::<D2Q9>(tau).unwrap();
+        bench_operator(&pool, &mut group, "kbc", n, kbc, &state);
         let selective = Entropic::<f64>::new(tau).unwrap();
         bench_operator(
             &pool,

@@ -8,6 +8,7 @@
 use benches::periodic_case;
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use lbm_core::{Bgk, Collision, D2Q9, D3Q19, Kernel, Lattice, Real, Streaming, Trt};
+use lbm_entropic::Kbc;
 use std::time::Duration;
 
 fn pool(threads: usize) -> rayon::ThreadPool {
@@ -36,8 +37,11 @@ fn bench_step<L: Lattice, T: Real, C: Collision<L, T> + Clone>(
             group.sample_size(30);
             group.measurement_time(Duration::from_secs(2));
         }
+        // Two lattices named, so that the in-place entry below is measured against them (the
+        // default, `auto`, streams in place at every size here but the smallest).
         for kernel in [Kernel::Scalar, Kernel::Simd] {
-            let mut sim = periodic_case::<L, T, C>(n, collision.clone(), kernel);
+            let mut sim = periodic_case::<L, T, C>(n, collision.clone(), kernel)
+                .with_streaming(Streaming::TwoLattice);
             group.bench_with_input(BenchmarkId::new(kernel.name(), n), &n, |b, _| {
                 pool.install(|| b.iter(|| sim.step()))
             });
@@ -66,6 +70,8 @@ fn kernels(c: &mut Criterion) {
     bench_step::<D2Q9, f32, _>(c, "d2q9/bgk/f32", Bgk::new(0.6).unwrap(), &sizes, 1);
     bench_step::<D2Q9, f64, _>(c, "d2q9/trt/f64", Trt::new(0.6).unwrap(), &sizes, 1);
     bench_step::<D2Q9, f32, _>(c, "d2q9/trt/f32", Trt::new(0.6).unwrap(), &sizes, 1);
+    let kbc = Kbc::<f64>::new::<D2Q9>(0.6).unwrap();
+    bench_step::<D2Q9, f64, _>(c, "d2q9/kbc/f64", kbc, &sizes, 1);
     bench_step::<D3Q19, f32, _>(c, "d3q19/bgk/f32", Bgk::new(0.6).unwrap(), &[32, 128], 1);
 }
 

@@ -175,8 +175,8 @@ pub enum KernelArg {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
 pub enum StreamingArg {
-    /// In place where two lattices would take 1 MiB or more, two lattices below: the faster
-    /// one at each size, measured (docs/performance.md).
+    /// In place where two lattices would take 1 MiB or more (8 MiB in 3D), two lattices below:
+    /// the faster one at each size, measured (docs/performance.md).
     #[default]
     Auto,
     /// Pull from one buffer into another: twice the memory.

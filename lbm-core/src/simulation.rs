@@ -37,7 +37,8 @@ impl<L: Lattice, T: Real, C: Collision<L, T>> Simulation<L, T, C> {
     pub fn new(grid: Grid, collision: C) -> Self {
         let mut f = Populations::new(grid);
         f.fill_equilibrium(|_, _, _| (T::one(), [T::zero(); 3]));
-        let streaming = Streaming::default().resolve(core::mem::size_of_val(f.data()) as u128);
+        let streaming =
+            Streaming::default().resolve(grid.dim(), core::mem::size_of_val(f.data()) as u128);
         Self {
             scratch: None,
             f,
@@ -122,7 +123,7 @@ where
     /// populations are the same bit for bit either way, only their storage differs.
     pub fn with_streaming(mut self, streaming: Streaming) -> Self {
         let bytes = core::mem::size_of_val(self.f.data()) as u128;
-        let streaming = streaming.resolve(bytes);
+        let streaming = streaming.resolve(self.f.grid().dim(), bytes);
         if streaming == Streaming::TwoLattice && self.f.layout() != Layout::Plain {
             let plain = self.f.plain_data().into_owned();
             self.f

@@ -59,8 +59,9 @@ impl Kernel {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Streaming {
-    /// [`Streaming::InPlace`] where two lattices would take [`IN_PLACE_FROM_BYTES`] or more,
-    /// [`Streaming::TwoLattice`] below: the faster of the two at each size, measured.
+    /// [`Streaming::InPlace`] where two lattices would take [`IN_PLACE_FROM_BYTES`] or more
+    /// ([`IN_PLACE_FROM_BYTES_3D`] in 3D), [`Streaming::TwoLattice`] below: the faster of the
+    /// two at each size, measured.
     #[default]
     Auto,
     /// Pull from one buffer into another (twice the memory; writes allocate cache lines).
@@ -70,16 +71,23 @@ pub enum Streaming {
     InPlace,
 }
 
-/// Bytes of two population buffers from which [`Streaming::Auto`] streams in place.
+/// Bytes of two population buffers from which [`Streaming::Auto`] streams in place on a 2D
+/// grid.
 ///
-/// Measured with `conduit bench` (D2Q9 f64, BGK and KBC, the two schemes alternated, medians of
-/// three; a 2-core AMD EPYC with AVX-512, 1 MiB of L2 per core, 32 MiB of L3, 2026-12-24): in
-/// place runs 1.07-1.47x faster from 96^2 (two lattices 1.3 MB) up, 256^2 and the default
-/// scene's 1000 x 50 included, and 0.90-0.95x at 64^2 (0.6 MB), where two lattices sit in L2
-/// and the pushing step's short rows cost more than the bytes saved. (Earlier, on an AVX2
-/// machine and before the pushing step took its rows without lists, the crossover was near
-/// 16 MiB; docs/performance.md keeps both tables.)
+/// Measured with `conduit bench` (`scripts/streaming-sweep.sh`: D2Q9 f64, BGK and KBC, the two
+/// schemes alternated, medians of three; a 2-core AMD EPYC with AVX-512, 1 MiB of L2 per core,
+/// 32 MiB of L3, 2026-12-24): in place runs 1.07-1.47x faster from 96^2 (two lattices 1.3 MB)
+/// up, 256^2 and the default scene's 1000 x 50 included, and 0.90-0.95x at 64^2 (0.6 MB),
+/// where two lattices sit in L2 and the pushing step's short rows cost more than the bytes
+/// saved. (Earlier, on an AVX2 machine and before the pushing step took its rows without
+/// lists, the crossover was near 16 MiB; docs/performance.md keeps both tables.)
 pub const IN_PLACE_FROM_BYTES: u128 = 1 << 20;
+
+/// Bytes of two population buffers from which [`Streaming::Auto`] streams in place on a 3D
+/// grid: the same measurement for D3Q19 BGK gave 0.74-0.92x in place at 16^3 (two lattices
+/// 1.8 MB), 0.90-0.99x at 24^3 (5.3 MB), 1.15x at 32^3 (12 MB) and 1.8-2.0x at 48^3. The
+/// pushing step's nineteen shifted rows per line cost more than in 2D.
+pub const IN_PLACE_FROM_BYTES_3D: u128 = 8 << 20;
 
 impl Streaming {
     /// Short name, `"auto"`, `"two-lattice"` or `"in-place"`.
@@ -91,19 +99,25 @@ impl Streaming {
         }
     }
 
-    /// The scheme for populations of `buffer_bytes` bytes: [`Streaming::Auto`] decided, the
-    /// others as they are.
-    pub fn resolve(self, buffer_bytes: u128) -> Self {
+    /// The scheme for populations of `buffer_bytes` bytes on a grid of `dim` dimensions:
+    /// [`Streaming::Auto`] decided, the others as they are.
+    pub fn resolve(self, dim: usize, buffer_bytes: u128) -> Self {
+        let from = if dim >= 3 {
+            IN_PLACE_FROM_BYTES_3D
+        } else {
+            IN_PLACE_FROM_BYTES
+        };
         match self {
-            Streaming::Auto if 2 * buffer_bytes >= IN_PLACE_FROM_BYTES => Streaming::InPlace,
+            Streaming::Auto if 2 * buffer_bytes >= from => Streaming::InPlace,
             Streaming::Auto => Streaming::TwoLattice,
             other => other,
         }
     }
 
-    /// Buffers of populations the scheme holds for populations of `buffer_bytes` bytes.
+    /// The most buffers of populations the scheme holds for populations of `buffer_bytes`
+    /// bytes on a grid of any dimension (for memory estimates: never fewer than it allocates).
     pub fn buffers(self, buffer_bytes: u128) -> usize {
-        match self.resolve(buffer_bytes) {
+        match self.resolve(3, buffer_bytes) {
             Streaming::InPlace => 1,
             _ => 2,
         }

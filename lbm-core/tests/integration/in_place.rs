@@ -164,8 +164,9 @@ fn a_run_can_change_streaming_between_steps() {
     );
 }
 
-/// `Auto` (the default) streams in place from 1 MiB of two-lattice storage on and never
-/// allocates the second buffer there; smaller lattices keep two (faster while both fit in L2).
+/// `Auto` (the default) streams in place from 1 MiB of two-lattice storage on in 2D (8 MiB in
+/// 3D) and never allocates the second buffer there; smaller lattices keep two (faster while both
+/// fit in L2).
 #[test]
 fn auto_streaming_is_decided_by_the_lattice_size() {
     let small =
@@ -176,13 +177,26 @@ fn auto_streaming_is_decided_by_the_lattice_size() {
     assert_eq!(large.streaming(), Streaming::InPlace);
     large.step();
     assert_eq!(large.populations().layout(), Layout::Pushed);
-    assert_eq!(Streaming::Auto.resolve(512 << 10), Streaming::InPlace);
+    let cube = |n| {
+        Simulation::<D3Q19, f64, _>::new(Grid::new_3d(n, n, n).unwrap(), Bgk::new(0.6).unwrap())
+    };
+    assert_eq!(cube(24).streaming(), Streaming::TwoLattice);
+    assert_eq!(cube(32).streaming(), Streaming::InPlace);
+    assert_eq!(Streaming::Auto.resolve(2, 512 << 10), Streaming::InPlace);
     assert_eq!(
-        Streaming::Auto.resolve((512 << 10) - 1),
+        Streaming::Auto.resolve(2, (512 << 10) - 1),
         Streaming::TwoLattice
     );
+    assert_eq!(Streaming::Auto.resolve(3, 4 << 20), Streaming::InPlace);
     assert_eq!(
-        Streaming::TwoLattice.resolve(1 << 40),
+        Streaming::Auto.resolve(3, (4 << 20) - 1),
+        Streaming::TwoLattice
+    );
+    // Memory estimates count two buffers wherever a grid of either dimension could hold two.
+    assert_eq!(Streaming::Auto.buffers((4 << 20) - 1), 2);
+    assert_eq!(Streaming::Auto.buffers(4 << 20), 1);
+    assert_eq!(
+        Streaming::TwoLattice.resolve(2, 1 << 40),
         Streaming::TwoLattice
     );
 }
