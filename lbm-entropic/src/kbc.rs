@@ -81,6 +81,23 @@ fn shear<L: Lattice, V: Lane>(i: usize, normal_quarter: V, off_diagonal_quarter:
     }
 }
 
+/// Adds direction `i`'s `x` to the sums along the two shear basis vectors with the sign of
+/// the basis coefficient (each is 0 or +-1/4 times a whole number: no multiplication).
+#[inline(always)]
+fn project_on_shear<L: Lattice, V: Lane>(i: usize, x: V, normal: &mut V, off_diagonal: &mut V) {
+    let (a, b) = shear_basis::<L>(i);
+    if a > 0.0 {
+        *normal += x;
+    } else if a < 0.0 {
+        *normal -= x;
+    }
+    if b > 0.0 {
+        *off_diagonal += x;
+    } else if b < 0.0 {
+        *off_diagonal -= x;
+    }
+}
+
 /// The conserved (momentum) part of the non-equilibrium, 3 w_i c_i . j_neq (zero without force).
 #[inline(always)]
 fn conserved<L: Lattice, V: Lane>(i: usize, momentum_neq: Option<&[V; 3]>, zero: V) -> V {
@@ -155,17 +172,7 @@ impl<L: Lattice, T: Real> Collision<L, T> for Kbc<T> {
             |i| {
                 let d = (-g[i]).mul_add(w_over_rho[i], f[i]);
                 neq[i] = d;
-                let (a, b) = shear_basis::<L>(i);
-                if a > 0.0 {
-                    normal += d;
-                } else if a < 0.0 {
-                    normal -= d;
-                }
-                if b > 0.0 {
-                    off_diagonal += d;
-                } else if b < 0.0 {
-                    off_diagonal -= d;
-                }
+                project_on_shear::<L, V>(i, d, &mut normal, &mut off_diagonal);
             },
         );
         // With a body force f - f^eq carries the momentum -F/2 (u holds half the force); that
@@ -210,17 +217,7 @@ impl<L: Lattice, T: Real> Collision<L, T> for Kbc<T> {
                 let h = neq[i] - shear_i(i) - conserved_i(i);
                 higher[i] = h;
                 let hw = h * weights[i];
-                let (a, b) = shear_basis::<L>(i);
-                if a > 0.0 {
-                    along_normal += hw;
-                } else if a < 0.0 {
-                    along_normal -= hw;
-                }
-                if b > 0.0 {
-                    along_off_diagonal += hw;
-                } else if b < 0.0 {
-                    along_off_diagonal -= hw;
-                }
+                project_on_shear::<L, V>(i, hw, &mut along_normal, &mut along_off_diagonal);
                 hh[i % 3] = h.mul_add(hw, hh[i % 3]);
             },
         );
