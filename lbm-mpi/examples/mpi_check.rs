@@ -1,18 +1,19 @@
 //! Under `mpirun -n K`: checks that K MPI ranks step bit for bit as one whole domain.
 //!
 //! `mpirun -n 2 target/release/examples/mpi_check` runs the checks (2D periodic, a cavity, the
-//! conduit's channel cut across x, 3D periodic; both streaming schemes) and exits with status 1
-//! on any difference. The speed of a decomposed run is `mpirun -n K conduit bench`
+//! conduit's channel cut across x, 3D periodic; with an even number of ranks above 2 also
+//! blocks cut along two axes; both streaming schemes) and exits with status 1 on any
+//! difference. The speed of a decomposed run is `mpirun -n K conduit bench`
 //! (docs/scaling.md).
 
 use lbm_boundaries::{DomainSides, Face, Profile, Shape, Side};
 use lbm_core::{D2Q9, D3Q19, Grid, Lattice, Streaming};
-use lbm_mpi::check::{differing, slab, structured_state, whole_domain};
+use lbm_mpi::check::{block, differing, structured_state, whole_domain};
 use lbm_mpi::mpi::World;
-use lbm_mpi::{Slabs, Transport};
+use lbm_mpi::{Blocks, Transport};
 
-/// Runs `steps` on this rank's slab and, on rank 0, the whole domain; false where any value
-/// differs (on rank 0; the other ranks return true).
+/// Runs `steps` on this rank's slab across `axis` and, on rank 0, the whole domain; false
+/// where any value differs (on rank 0; the other ranks return true).
 fn agrees<L: Lattice>(
     grid: Grid,
     axis: usize,
@@ -20,19 +21,32 @@ fn agrees<L: Lattice>(
     streaming: Streaming,
     steps: u64,
 ) -> bool {
+    let size = World::new().expect("MPI is initialised").size();
+    let slabs = Blocks::along(grid, axis, size).expect("a slab per rank");
+    agrees_on::<L>(grid, slabs, sides, streaming, steps)
+}
+
+/// As [`agrees`], on `blocks`.
+fn agrees_on<L: Lattice>(
+    grid: Grid,
+    blocks: Blocks,
+    sides: &DomainSides<f64>,
+    streaming: Streaming,
+    steps: u64,
+) -> bool {
     let mut transport = World::new().expect("MPI is initialised");
     let size = transport.size();
-    let slabs = Slabs::along(grid, axis, size).expect("a slab per rank");
     let start = structured_state::<L>(grid);
-    let mine = slab(&start, &slabs, sides, transport, streaming, steps);
+    let mine = block(&start, &blocks, sides, transport, streaming, steps);
     let Some(parts) = transport.gather(mine) else {
         return true;
     };
     let expected = whole_domain(&start, sides, streaming, steps);
-    let differ = differing(&expected, &slabs.assemble(&parts, L::Q));
+    let differ = differing(&expected, &blocks.assemble(&parts, L::Q));
     println!(
-        "{size} ranks, {:?}, axis {axis}, {streaming:?}: {differ} of {} values differ",
+        "{size} ranks, {:?}, blocks {:?}, {streaming:?}: {differ} of {} values differ",
         [grid.nx(), grid.ny(), grid.nz()],
+        blocks.counts(),
         expected.len()
     );
     differ == 0
@@ -66,6 +80,19 @@ fn main() {
             streaming,
             25,
         );
+    }
+    // Blocks cut along two axes, where the rank count allows (4 ranks: 2 x 2).
+    let size = World::new().map_or(1, |w| w.size());
+    if size > 2 && size.is_multiple_of(2) {
+        for streaming in [Streaming::TwoLattice, Streaming::InPlace] {
+            let grid = Grid::new_2d(30, 23).unwrap();
+            let counts = Blocks::with_counts(grid, [2, size / 2, 1]).expect("blocks");
+            ok &= agrees_on::<D2Q9>(grid, counts, &DomainSides::periodic(), streaming, 25);
+            ok &= agrees_on::<D2Q9>(grid, counts, &cavity, streaming, 25);
+            let grid = Grid::new_3d(10, 9, 13).unwrap();
+            let counts = Blocks::with_counts(grid, [1, 2, size / 2]).expect("blocks");
+            ok &= agrees_on::<D3Q19>(grid, counts, &DomainSides::periodic(), streaming, 25);
+        }
     }
     let rank = World::new().map_or(0, |w| w.rank());
     drop(universe);

@@ -1,11 +1,11 @@
-//! Checking a decomposition against the whole domain: the same run on slabs and on one grid,
+//! Checking a decomposition against the whole domain: the same run on blocks and on one grid,
 //! compared bit for bit (what the tests and `examples/mpi_check` do; a user can run it on a new
 //! machine or MPI library).
 
 use lbm_boundaries::DomainSides;
 use lbm_core::{Bgk, Grid, Lattice, Populations, Simulation, Streaming};
 
-use crate::slabs::{Slabs, interior_values};
+use crate::blocks::{Blocks, interior_values};
 use crate::subdomain::SubdomainSides;
 use crate::transport::Transport;
 
@@ -57,21 +57,22 @@ pub fn whole_domain<L: Lattice>(
     interior_values(sim.populations())
 }
 
-/// The interior values of `transport`'s slab after the same steps from its part of `start`.
-pub fn slab<L: Lattice, X: Transport>(
+/// The interior values of `transport`'s block after the same steps from its part of `start`.
+pub fn block<L: Lattice, X: Transport>(
     start: &Populations<L, f64>,
-    slabs: &Slabs,
+    blocks: &Blocks,
     sides: &DomainSides<f64>,
     transport: X,
     streaming: Streaming,
     steps: u64,
 ) -> Vec<f64> {
     let rank = transport.rank();
-    let halo = SubdomainSides::new(sides, slabs, transport).expect("sides a slab supports");
-    let mut sim = Simulation::<L, f64, _>::new(slabs.local_grid(rank), Bgk::new(TAU).expect("tau"))
-        .with_halo(halo)
-        .with_streaming(streaming);
-    let local = slabs.scatter(start, rank);
+    let halo = SubdomainSides::new(sides, blocks, transport).expect("sides a block supports");
+    let mut sim =
+        Simulation::<L, f64, _>::new(blocks.local_grid(rank), Bgk::new(TAU).expect("tau"))
+            .with_halo(halo)
+            .with_streaming(streaming);
+    let local = blocks.scatter(start, rank);
     sim.populations_mut()
         .data_mut()
         .copy_from_slice(local.data());

@@ -49,12 +49,11 @@ impl Transport for World {
 
     fn exchange(
         &mut self,
+        [low, high]: [usize; 2],
         to_low: Option<Vec<f64>>,
         to_high: Option<Vec<f64>>,
     ) -> (Option<Vec<f64>>, Option<Vec<f64>>) {
         let world = SimpleCommunicator::world();
-        let n = self.size;
-        let (low, high) = ((self.rank + n - 1) % n, (self.rank + 1) % n);
         // An empty message stands for `None`: a face always holds values.
         let (to_low, to_high) = (to_low.unwrap_or_default(), to_high.unwrap_or_default());
         let (from_low, from_high) = ::mpi::request::scope(|scope| {

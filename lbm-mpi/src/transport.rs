@@ -13,12 +13,15 @@ pub trait Transport: Send + Sync {
     /// Number of ranks.
     fn size(&self) -> usize;
 
-    /// Sends `to_low` to rank `rank - 1` and `to_high` to rank `rank + 1` (both modulo `size`,
-    /// so rank 0's low neighbour is the last rank) and returns what those ranks sent towards
-    /// this one: (from the low neighbour, from the high neighbour). A `None` side sends
-    /// nothing, and receives nothing where the neighbour sends nothing towards it.
+    /// Sends `to_low` to rank `neighbours[0]` and `to_high` to rank `neighbours[1]` and returns
+    /// what those ranks sent towards this one: (from the low neighbour, from the high
+    /// neighbour). A `None` side sends nothing, and receives nothing where the neighbour sends
+    /// nothing towards it. The neighbours are this rank's along one axis of a decomposition
+    /// ([`crate::Blocks::neighbours`]): each names this rank as its own high and low
+    /// neighbour, and every rank along the axis calls this at the same point.
     fn exchange(
         &mut self,
+        neighbours: [usize; 2],
         to_low: Option<Vec<f64>>,
         to_high: Option<Vec<f64>>,
     ) -> (Option<Vec<f64>>, Option<Vec<f64>>);
@@ -63,10 +66,11 @@ impl<X: Transport + ?Sized> Transport for Box<X> {
 
     fn exchange(
         &mut self,
+        neighbours: [usize; 2],
         to_low: Option<Vec<f64>>,
         to_high: Option<Vec<f64>>,
     ) -> (Option<Vec<f64>>, Option<Vec<f64>>) {
-        (**self).exchange(to_low, to_high)
+        (**self).exchange(neighbours, to_low, to_high)
     }
 
     fn gather(&mut self, values: Vec<f64>) -> Option<Vec<Vec<f64>>> {
@@ -125,10 +129,11 @@ impl Transport for Shared {
 
     fn exchange(
         &mut self,
+        neighbours: [usize; 2],
         to_low: Option<Vec<f64>>,
         to_high: Option<Vec<f64>>,
     ) -> (Option<Vec<f64>>, Option<Vec<f64>>) {
-        self.with(|t| t.exchange(to_low, to_high))
+        self.with(|t| t.exchange(neighbours, to_low, to_high))
     }
 
     fn gather(&mut self, values: Vec<f64>) -> Option<Vec<Vec<f64>>> {
@@ -217,11 +222,10 @@ impl Transport for Threads {
 
     fn exchange(
         &mut self,
+        [low, high]: [usize; 2],
         to_low: Option<Vec<f64>>,
         to_high: Option<Vec<f64>>,
     ) -> (Option<Vec<f64>>, Option<Vec<f64>>) {
-        let n = self.size();
-        let (low, high) = ((self.rank + n - 1) % n, (self.rank + 1) % n);
         // Every rank sends both messages, `None` included, before it receives: no rank waits
         // on one that waits on it.
         self.send(low, (Tag::ToLow, to_low));
@@ -274,7 +278,9 @@ mod tests {
                     .map(|mut t| {
                         s.spawn(move || {
                             let r = t.rank() as f64;
-                            let got = t.exchange(Some(vec![r, -1.0]), Some(vec![r, 1.0]));
+                            let rank = t.rank();
+                            let around = [(rank + size - 1) % size, (rank + 1) % size];
+                            let got = t.exchange(around, Some(vec![r, -1.0]), Some(vec![r, 1.0]));
                             let gathered = t.gather(vec![r]);
                             let mut shared = Shared::new(t);
                             let broadcast = shared.clone().broadcast(vec![r + 10.0]);

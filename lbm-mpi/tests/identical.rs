@@ -1,38 +1,61 @@
-//! Slabs step bit for bit as the whole domain does: every interior population after the same
-//! steps, for 1 to 4 ranks (threads of this process), both streaming schemes, 2D and 3D.
+//! Slabs and blocks step bit for bit as the whole domain does: every interior population after
+//! the same steps, for slabs of 1 to 4 ranks and blocks cut along two and three axes (ranks as
+//! threads of this process), both streaming schemes, 2D and 3D.
 
 use lbm_boundaries::{DomainSides, Face, Side};
 use lbm_core::{D2Q9, D3Q19, Grid, Lattice, Streaming};
-use lbm_mpi::check::{differing, slab, structured_state, whole_domain};
-use lbm_mpi::{Slabs, SubdomainSides, Threads};
+use lbm_mpi::check::{block, differing, structured_state, whole_domain};
+use lbm_mpi::{Blocks, SubdomainSides, Threads};
 
 /// Steps of every check: an odd number ends the in-place scheme in its pushed layout.
 const STEPS: u64 = 25;
 
 fn check<L: Lattice>(grid: Grid, axis: usize, sides: DomainSides<f64>, what: &str) {
+    let slabs: Vec<Blocks> = (1..=4)
+        .map(|ranks| Blocks::along(grid, axis, ranks).unwrap())
+        .collect();
+    check_blocks::<L>(grid, &slabs, sides, what);
+}
+
+/// Every decomposition in `decompositions` steps as the whole domain does.
+fn check_blocks<L: Lattice>(
+    grid: Grid,
+    decompositions: &[Blocks],
+    sides: DomainSides<f64>,
+    what: &str,
+) {
     let start = structured_state::<L>(grid);
     for streaming in [Streaming::TwoLattice, Streaming::InPlace] {
         let whole = whole_domain(&start, &sides, streaming, STEPS);
         assert!(whole.iter().all(|v| v.is_finite()), "{what}");
-        for ranks in 1..=4 {
-            let slabs = Slabs::along(grid, axis, ranks).unwrap();
+        for &blocks in decompositions {
             let parts: Vec<Vec<f64>> = std::thread::scope(|s| {
-                let ranks: Vec<_> = Threads::world(ranks)
+                let ranks: Vec<_> = Threads::world(blocks.ranks())
                     .into_iter()
                     .map(|t| {
                         let (start, sides) = (&start, &sides);
-                        s.spawn(move || slab(start, &slabs, sides, t, streaming, STEPS))
+                        s.spawn(move || block(start, &blocks, sides, t, streaming, STEPS))
                     })
                     .collect();
                 ranks.into_iter().map(|r| r.join().unwrap()).collect()
             });
-            let differ = differing(&whole, &slabs.assemble(&parts, L::Q));
+            let differ = differing(&whole, &blocks.assemble(&parts, L::Q));
             assert_eq!(
-                differ, 0,
-                "{what}, {streaming:?}, {ranks} ranks: values that differ"
+                differ,
+                0,
+                "{what}, {streaming:?}, blocks {:?}: values that differ",
+                blocks.counts()
             );
         }
     }
+}
+
+/// Blocks of the given counts.
+fn blocks(grid: Grid, counts: &[[usize; 3]]) -> Vec<Blocks> {
+    counts
+        .iter()
+        .map(|&c| Blocks::with_counts(grid, c).unwrap())
+        .collect()
 }
 
 #[test]
@@ -115,7 +138,7 @@ fn an_inlet_across_the_cut_is_refused() {
         Face::XMin,
         Side::Inflow(Profile::new(Shape::Parabolic, 0.05)),
     );
-    let slabs = Slabs::along(Grid::new_2d(20, 12).unwrap(), 1, 2).unwrap();
+    let slabs = Blocks::along(Grid::new_2d(20, 12).unwrap(), 1, 2).unwrap();
     let transport = Threads::world(2).remove(0);
     let err = SubdomainSides::new(&sides, &slabs, transport).unwrap_err();
     assert!(err.to_string().contains("XMin side (Inflow"), "{err}");
@@ -124,7 +147,7 @@ fn an_inlet_across_the_cut_is_refused() {
 /// A transport of another size than the decomposition is refused, both counts named.
 #[test]
 fn a_transport_of_another_size_is_refused() {
-    let slabs = Slabs::new(Grid::new_2d(20, 12).unwrap(), 3).unwrap();
+    let slabs = Blocks::new(Grid::new_2d(20, 12).unwrap(), 3).unwrap();
     let transport = Threads::world(2).remove(0);
     let err = SubdomainSides::new(&DomainSides::<f64>::periodic(), &slabs, transport).unwrap_err();
     assert!(
@@ -132,4 +155,58 @@ fn a_transport_of_another_size_is_refused() {
             .contains("2 ranks where the domain is cut into 3"),
         "{err}"
     );
+}
+
+/// Blocks cut along x and y: periodic, a cavity (walls on every side, the lid moving), a
+/// channel periodic along x, with 2 x 2, 3 x 2 and 2 x 3 blocks (edges and corners between
+/// cuts, walls at the blocks' corners, uneven blocks).
+#[test]
+fn blocks_2d_step_as_the_whole_domain() {
+    let grid = Grid::new_2d(23, 16).unwrap();
+    let counts = [[2, 2, 1], [3, 2, 1], [2, 3, 1]];
+    check_blocks::<D2Q9>(
+        grid,
+        &blocks(grid, &counts),
+        DomainSides::periodic(),
+        "periodic D2Q9 blocks",
+    );
+    let cavity = DomainSides::closed_box().with_wall(Face::YMax, [0.05, 0.0, 0.0]);
+    check_blocks::<D2Q9>(grid, &blocks(grid, &counts), cavity, "cavity D2Q9 blocks");
+    let channel = DomainSides::closed_box()
+        .with(Face::XMin, Side::Periodic)
+        .with(Face::XMax, Side::Periodic);
+    check_blocks::<D2Q9>(grid, &blocks(grid, &counts), channel, "channel D2Q9 blocks");
+}
+
+/// Blocks cut along two and three axes of D3Q19: periodic, and a duct periodic along x with a
+/// moving wall.
+#[test]
+fn blocks_3d_step_as_the_whole_domain() {
+    let grid = Grid::new_3d(8, 9, 7).unwrap();
+    let counts = [[2, 2, 2], [1, 2, 3], [2, 1, 2], [2, 2, 1]];
+    check_blocks::<D3Q19>(
+        grid,
+        &blocks(grid, &counts),
+        DomainSides::periodic(),
+        "periodic D3Q19 blocks",
+    );
+    let duct = DomainSides::closed_box()
+        .with(Face::XMin, Side::Periodic)
+        .with(Face::XMax, Side::Periodic)
+        .with_wall(Face::ZMax, [0.04, 0.0, 0.0]);
+    check_blocks::<D3Q19>(grid, &blocks(grid, &counts), duct, "duct D3Q19 blocks");
+}
+
+/// Where two axes are cut, a side that is not periodic or a wall is refused on every face (an
+/// outlet normal to x is fine for slabs across x, not for blocks).
+#[test]
+fn an_outlet_with_blocks_is_refused() {
+    let sides = DomainSides::<f64>::closed_box().with(Face::XMax, Side::Outflow);
+    let grid = Grid::new_2d(20, 12).unwrap();
+    let slabs = Blocks::along(grid, 0, 2).unwrap();
+    assert!(SubdomainSides::new(&sides, &slabs, Threads::world(2).remove(0)).is_ok());
+    let blocks = Blocks::with_counts(grid, [2, 2, 1]).unwrap();
+    let err = SubdomainSides::new(&sides, &blocks, Threads::world(4).remove(0)).unwrap_err();
+    assert!(err.to_string().contains("XMax side (Outflow"), "{err}");
+    assert!(err.to_string().contains("cut along axis 1"), "{err}");
 }

@@ -1,4 +1,4 @@
-//! `bench` under `mpirun -n K` (feature `mpi`): the same periodic box cut into K slabs
+//! `bench` under `mpirun -n K` (feature `mpi`): the same periodic box cut into K blocks
 //! (lbm-mpi), one per rank, timed from a common start; the slowest rank's time counts.
 
 use std::time::Instant;
@@ -7,11 +7,12 @@ use anyhow::Result;
 use lbm_boundaries::DomainSides;
 use lbm_core::{Collision, Grid, Lattice, Real, Simulation};
 use lbm_mpi::mpi::World;
-use lbm_mpi::{Slabs, SubdomainSides, Transport};
+use lbm_mpi::{Blocks, SubdomainSides, Transport};
 
 use super::{Bench, BenchRun, fill_vortex};
 
-/// Runs `bench` on this rank's slab of `grid`; on rank 0 the result covers every rank.
+/// Runs `bench` on this rank's block of `grid` (the blocks with the least halo,
+/// [`Blocks::new`]); on rank 0 the result covers every rank.
 pub fn run<L: Lattice, T: Real, C: Collision<L, T>>(
     bench: &Bench,
     grid: Grid,
@@ -26,13 +27,13 @@ pub fn run<L: Lattice, T: Real, C: Collision<L, T>>(
         );
     }
     let (rank, ranks) = (world.rank(), world.size());
-    let slabs = Slabs::new(grid, ranks)?;
-    let halo = SubdomainSides::new(&DomainSides::periodic(), &slabs, world)?;
-    let mut sim = Simulation::new(slabs.local_grid(rank), collision)
+    let blocks = Blocks::new(grid, ranks)?;
+    let halo = SubdomainSides::new(&DomainSides::periodic(), &blocks, world)?;
+    let mut sim = Simulation::new(blocks.local_grid(rank), collision)
         .with_kernel(bench.kernel)
         .with_halo(halo)
         .with_streaming(bench.streaming);
-    fill_vortex(sim.populations_mut(), grid, slabs.offset(rank));
+    fill_vortex(sim.populations_mut(), grid, blocks.offset(rank));
     sim.run(3.min(bench.steps));
     // Every rank starts the clock after the slowest has warmed up.
     world.gather(Vec::new());
@@ -62,5 +63,6 @@ pub fn run<L: Lattice, T: Real, C: Collision<L, T>>(
         streaming: sim.streaming().name(),
         ranks,
         exchange_seconds_per_step: Some(exchange / bench.steps as f64),
+        blocks: Some(blocks.counts()),
     })
 }

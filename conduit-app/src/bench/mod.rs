@@ -103,6 +103,8 @@ pub struct BenchRun {
     pub ranks: usize,
     /// Seconds per step the slowest rank spent exchanging halo faces (decomposed runs only).
     pub exchange_seconds_per_step: Option<f64>,
+    /// Blocks along x, y and z the box was cut into (decomposed runs only).
+    pub blocks: Option<[usize; 3]>,
 }
 
 impl Job for Bench {
@@ -153,6 +155,7 @@ impl<L: Lattice, T: Real, C: Collision<L, T>> lbm_core::StorageJob<T> for TimedS
             streaming: sim.streaming().name(),
             ranks: 1,
             exchange_seconds_per_step: None,
+            blocks: None,
         }
     }
 }
@@ -179,6 +182,9 @@ pub fn report(run: &BenchRun, n: usize, steps: u64) -> Report {
         report.details.as_object_mut(),
     ) {
         details.insert("exchange_seconds_per_step".into(), seconds.into());
+    }
+    if let (Some(blocks), Some(details)) = (run.blocks, report.details.as_object_mut()) {
+        details.insert("blocks".into(), json!(blocks));
     }
     report
 }

@@ -22,7 +22,7 @@ use lbm_core::Simulation;
 use lbm_core::moments::density_momentum;
 use lbm_core::{CellFlags, Collision, D2Q9, Grid, HaloRule, HealthError, NoForce, Populations};
 use lbm_entropic::EntropicStats;
-use lbm_mpi::{Shared, Slabs, SubdomainSides, Transport, interior_values, load_interior_values};
+use lbm_mpi::{Blocks, Shared, SubdomainSides, Transport, interior_values, load_interior_values};
 use lbm_particles::{Columns, Disk, DiskCoupling, FlowField, Tally};
 
 use super::fluid::{ChannelSetup, DiskLink, FluidScan, FluidSide, FluidTimes, scan_cells};
@@ -75,7 +75,7 @@ impl<D: DiskLink> HaloRule<D2Q9, f64> for RankedHalo<D> {
 /// gathered.
 pub struct RankedChannel<C, D> {
     sim: Simulation<D2Q9, f64, C, NoForce, RankedHalo<D>>,
-    slabs: Slabs,
+    slabs: Blocks,
     rank: usize,
     /// The whole field as of the last [`FluidSide::sync`] (or the start, or a restore).
     whole: Populations<D2Q9, f64>,
@@ -94,11 +94,11 @@ where
     pub fn new(setup: &ChannelSetup, collision: C, disks: D, transport: Shared) -> Result<Self> {
         let grid = Grid::new_2d(setup.nx, setup.ny)?;
         let rank = transport.rank();
-        let slabs = Slabs::along(grid, 0, transport.size())
+        let slabs = Blocks::along(grid, 0, transport.size())
             .context("the conduit is cut into one slab of columns per rank")?;
         let columns = Columns {
             start: slabs.offset(rank)[0],
-            width: slabs.layers(rank).len(),
+            width: slabs.range(rank, 0).len(),
         };
         ensure!(
             columns.width >= 2,
@@ -131,7 +131,7 @@ where
     }
 
     fn columns(&self) -> std::ops::Range<usize> {
-        self.slabs.layers(self.rank)
+        self.slabs.range(self.rank, 0)
     }
 
     fn coupling(&self) -> Option<&DiskCoupling> {
@@ -400,7 +400,7 @@ where
         let all = self.transport().all_gather(own);
         let owner = |x: usize| {
             (0..self.slabs.ranks())
-                .find(|&r| self.slabs.layers(r).contains(&x))
+                .find(|&r| self.slabs.range(r, 0).contains(&x))
                 .expect("every column has a rank")
         };
         let mut k = 0;

@@ -5,7 +5,7 @@
 //! takes the same decisions. The report is then identical, bit for bit, for any number of
 //! ranks.
 //!
-//! Health is checked on the slabs and only its verdict and extremes are exchanged (a few
+//! Health is checked on the blocks and only its verdict and extremes are exchanged (a few
 //! values); a failure gathers the field and reports the failing cell as one rank would. Every
 //! rank holds the whole field and each diagnostic copies it: right for validation grids, not for
 //! production runs.
@@ -19,7 +19,7 @@ use lbm_core::{
     Stored,
 };
 use lbm_entropic::EntropicStats;
-use lbm_mpi::{Shared, Slabs, SubdomainSides, Transport, interior_values, load_interior_values};
+use lbm_mpi::{Blocks, Shared, SubdomainSides, Transport, interior_values, load_interior_values};
 
 use super::Stepper;
 use crate::dispatch::OperatorStats;
@@ -28,15 +28,15 @@ use crate::ranks::Ranks;
 /// One rank's slab: its own simulation and where it lies in the whole.
 struct Slab<L: Lattice, T: Real, C> {
     sim: Simulation<L, T, C, NoForce, SubdomainSides<T, Shared>>,
-    slabs: Slabs,
+    blocks: Blocks,
 }
 
 /// The flow a case steps: `whole` holds the whole field on every rank; with several ranks it
-/// is never stepped itself but loaded from the slabs at each [`Stepper::sync`].
+/// is never stepped itself but loaded from the blocks at each [`Stepper::sync`].
 pub struct Ranked<L: Lattice, T: Real, C, H, S: Stored<T>> {
     whole: Simulation<L, T, C, NoForce, H, S>,
     slab: Option<Slab<L, T, C>>,
-    /// Whether the slabs have run since `whole` was last loaded from them.
+    /// Whether the blocks have run since `whole` was last loaded from them.
     stale: bool,
 }
 
@@ -50,7 +50,7 @@ where
 {
     /// `whole`, set up and initialised, on `ranks`: cut into one slab per rank with the domain's
     /// sides `sides` (the same rule as `whole`'s halo) and this rank's part of the initial field.
-    /// Refused where the field is stored in another precision than it is computed in (the slabs
+    /// Refused where the field is stored in another precision than it is computed in (the blocks
     /// exchange compute-precision populations) or where the domain has fewer layers than ranks.
     pub fn new(
         whole: Simulation<L, T, C, NoForce, H, S>,
@@ -72,18 +72,18 @@ where
                 T::NAME
             );
         }
-        let slabs = Slabs::new(*whole.grid(), ranks.count())?;
+        let blocks = Blocks::new(*whole.grid(), ranks.count())?;
         let rank = transport.rank();
-        let halo = SubdomainSides::new(sides, &slabs, transport)?;
-        let mut sim = Simulation::new(slabs.local_grid(rank), whole.collision().clone())
+        let halo = SubdomainSides::new(sides, &blocks, transport)?;
+        let mut sim = Simulation::new(blocks.local_grid(rank), whole.collision().clone())
             .with_kernel(whole.kernel())
             .with_streaming(whole.streaming())
             .with_halo(halo);
-        *sim.populations_mut() = slabs.scatter(whole.populations(), rank);
+        *sim.populations_mut() = blocks.scatter(whole.populations(), rank);
         sim.set_time(whole.time());
         Ok(Self {
             whole,
-            slab: Some(Slab { sim, slabs }),
+            slab: Some(Slab { sim, blocks }),
             stale: false,
         })
     }
@@ -95,7 +95,7 @@ impl<L: Lattice, T: Real, C: Collision<L, T>, H: HaloRule<L, T, S>, S: Stored<T>
     /// The grid this rank steps: its slab, or the whole domain on one rank.
     pub fn stepped_grid(&self) -> lbm_core::Grid {
         match &self.slab {
-            Some(slab) => slab.slabs.local_grid(slab.sim.halo().transport().rank()),
+            Some(slab) => slab.blocks.local_grid(slab.sim.halo().transport().rank()),
             None => *self.whole.grid(),
         }
     }
@@ -107,7 +107,7 @@ impl<L: Lattice, T: Real, C, H, S: Stored<T>> Deref for Ranked<L, T, C, H, S> {
     /// The whole field, as after the last run on every rank.
     ///
     /// # Panics
-    /// If the slabs ran since the last [`Stepper::sync`] (a case that reads the field without
+    /// If the blocks ran since the last [`Stepper::sync`] (a case that reads the field without
     /// syncing it first would read an old one on several ranks).
     fn deref(&self) -> &Self::Target {
         assert!(
@@ -142,7 +142,7 @@ where
         };
         let part = interior_values(slab.sim.populations());
         let values = slab
-            .slabs
+            .blocks
             .gather_whole(part, slab.sim.halo_mut().transport_mut());
         load_interior_values(self.whole.populations_mut(), &values);
         self.whole.set_time(slab.sim.time());
@@ -174,7 +174,7 @@ where
             self.sync();
             return self.whole.check_health(mach_limit, None);
         }
-        // Extremes over the slabs are the extremes over the whole field, exactly.
+        // Extremes over the blocks are the extremes over the whole field, exactly.
         let ranks = all.chunks_exact(4);
         Ok(HealthReport {
             min_density: ranks.clone().map(|r| r[1]).fold(f64::INFINITY, f64::min),
