@@ -285,6 +285,24 @@ mod tests {
         (((z * 100 + y) * 100 + x) * 100 + i) as f64
     }
 
+    /// A block's populations, each interior one [`value`] of its global cell (the block at
+    /// `offset`) and population, the halo -1.
+    fn labelled<L: Lattice>(grid: Grid, offset: [usize; 3]) -> Populations<L, f64> {
+        let mut f = Populations::<L, f64>::new(grid);
+        f.data_mut().fill(-1.0);
+        for z in 0..grid.nz() {
+            for y in 0..grid.ny() {
+                for x in 0..grid.nx() {
+                    let g = [x + offset[0], y + offset[1], z + offset[2]];
+                    for i in 0..L::Q {
+                        f.set(i, x, y, z, value(i, g[0], g[1], g[2]));
+                    }
+                }
+            }
+        }
+        f
+    }
+
     /// After the exchange each halo cell across the cut holds the neighbour's edge cell: every
     /// population with `whole`, only those crossing into the slab without (the rest untouched),
     /// interior cells of the other axes only.
@@ -299,18 +317,7 @@ mod tests {
                     let mut sides =
                         SubdomainSides::new(&DomainSides::<f64>::closed_box(), &slabs, t).unwrap();
                     for whole in [false, true] {
-                        let mut f = Populations::<L, f64>::new(grid);
-                        f.data_mut().fill(-1.0);
-                        for z in 0..grid.nz() {
-                            for y in 0..grid.ny() {
-                                for x in 0..grid.nx() {
-                                    let g = [x + offset[0], y + offset[1], z + offset[2]];
-                                    for i in 0..L::Q {
-                                        f.set(i, x, y, z, value(i, g[0], g[1], g[2]));
-                                    }
-                                }
-                            }
-                        }
+                        let mut f = labelled::<L>(grid, offset);
                         sides.exchange_edge_cells(&mut f, whole);
                         let n = [grid.nx(), grid.ny(), grid.nz()];
                         let layers = slabs.range(rank, axis);
@@ -385,18 +392,7 @@ mod tests {
                     let offset = blocks.offset(rank);
                     let mut sides =
                         SubdomainSides::new(&DomainSides::<f64>::closed_box(), &blocks, t).unwrap();
-                    let mut f = Populations::<L, f64>::new(grid);
-                    f.data_mut().fill(-1.0);
-                    for z in 0..grid.nz() {
-                        for y in 0..grid.ny() {
-                            for x in 0..grid.nx() {
-                                let g = [x + offset[0], y + offset[1], z + offset[2]];
-                                for i in 0..L::Q {
-                                    f.set(i, x, y, z, value(i, g[0], g[1], g[2]));
-                                }
-                            }
-                        }
-                    }
+                    let mut f = labelled::<L>(grid, offset);
                     sides.exchange_edge_cells(&mut f, true);
                     let n = [grid.nx(), grid.ny(), grid.nz()];
                     let dim = grid.dim();

@@ -341,10 +341,10 @@ fn the_conduit_on_ranks_is_the_one_rank_conduit() {
     }
 }
 
-/// A checkpoint written on 2 ranks resumes on 1 and on 3 to the run that never stopped, bit for
+/// A checkpoint written on 2 ranks resumes on 1, 3 and 4 to the run that never stopped, bit for
 /// bit (every output file of the resumed runs compared with the uninterrupted run's).
 #[test]
-fn a_checkpoint_of_two_ranks_resumes_on_one_and_on_three() {
+fn a_checkpoint_of_two_ranks_resumes_on_one_three_and_four() {
     use conduit_app::run::{Options, Run, checkpoint};
     let tmp = std::env::temp_dir().join(format!("conduit-ranks-ckpt-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&tmp);
@@ -377,7 +377,7 @@ fn a_checkpoint_of_two_ranks_resumes_on_one_and_on_three() {
     .for_each(|r| assert!(r == expected, "2 ranks differ from 1"));
     let file = two.join(checkpoint::file_name(halfway));
     assert!(file.exists(), "{}", file.display());
-    for count in [1, 3] {
+    for count in [1, 3, 4] {
         let out = tmp.join(format!("resumed-{count}"));
         std::fs::create_dir_all(&out).unwrap();
         let results = on_ranks(count, |ranks| {
