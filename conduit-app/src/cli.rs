@@ -28,12 +28,12 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Run a validation case against its analytical or published reference (under `mpirun -n
-    /// K`, built with `--features mpi`, `taylor-green`, `cavity`, `couette` and `shear-layer` cut
-    /// into K slabs, with the same report as on one rank).
+    /// K`, built with MPI (`--features mpi`, or `conduit-mpi`), `taylor-green`, `cavity`,
+    /// `couette` and `shear-layer` cut into K blocks, with the same report as on one rank).
     #[command(subcommand)]
     Validate(validate::Case),
     /// Run the bare stream-collide kernel on a periodic box and report MLUPS (under `mpirun -n K`,
-    /// built with `--features mpi`: the box in K slabs, one per rank).
+    /// built with MPI: the box in K blocks, one per rank).
     Bench(bench::command::Args),
     /// Scene files: print the default scene.
     Scene(run::command::SceneArgs),

@@ -1,4 +1,5 @@
-//! `conduit`: see `conduit --help`.
+//! `conduit`: see `conduit --help`. Also the `conduit-mpi` binary (package conduit-mpi, the same
+//! file): built with MPI, it installs `MPI_COMM_WORLD` as the ranks every command runs among.
 //!
 //! Exit status: 0 when the case ran and passed, 1 when it ran but missed its tolerance or went
 //! unhealthy, 2 for bad input (usage errors and out-of-range values), 130/143 when a run was
@@ -14,7 +15,11 @@ use conduit_app::refusal::Refusal;
 fn main() -> ExitCode {
     // MPI runs while `_universe` lives (feature `mpi`; a single process is a world of one).
     #[cfg(feature = "mpi")]
-    let _universe = lbm_mpi::mpi::initialize();
+    let _universe = lbm_mpi_rsmpi::initialize();
+    #[cfg(feature = "mpi")]
+    if let Some(world) = lbm_mpi_rsmpi::World::new() {
+        conduit_app::ranks::install_world(world);
+    }
     // Under mpirun every rank parses and runs; only rank 0 prints.
     let root = conduit_app::ranks::is_root();
     let json = std::env::args().any(|a| a == "--json");

@@ -1,13 +1,25 @@
-//! The MPI ranks this process runs among: under `mpirun` with the `mpi` feature, the ranks of
-//! `MPI_COMM_WORLD`; otherwise one rank. `bench` cuts its box into one slab per rank, the
-//! Taylor-Green and cavity validations their domain (lbm-mpi); only rank 0 prints and writes.
+//! The MPI ranks this process runs among: under `mpirun` in a binary built with MPI (`conduit`
+//! with the `mpi` feature, or `conduit-mpi`), the ranks of `MPI_COMM_WORLD` the binary installed
+//! with [`install_world`]; otherwise one rank. `bench` cuts its box into one block per rank, the
+//! validations and `run` their domain (lbm-mpi); only rank 0 prints and writes.
+
+use std::sync::OnceLock;
 
 use lbm_mpi::{Shared, Transport};
 
-/// The MPI world when there are several ranks (feature `mpi`, run under `mpirun -n K`, K > 1).
-#[cfg(feature = "mpi")]
-pub fn world() -> Option<lbm_mpi::mpi::World> {
-    lbm_mpi::mpi::World::new().filter(|w| w.size() > 1)
+/// The ranks of this process's world, installed once by the binary before any command runs.
+static WORLD: OnceLock<Shared> = OnceLock::new();
+
+/// Makes `transport` the ranks every later command of this process runs among (a binary built
+/// with MPI installs `MPI_COMM_WORLD` at start). A world of one rank installs nothing; false
+/// where a world was installed already.
+pub fn install_world(transport: impl Transport + 'static) -> bool {
+    transport.size() <= 1 || WORLD.set(Shared::new(transport)).is_ok()
+}
+
+/// The installed world when it has several ranks.
+pub fn world() -> Option<Shared> {
+    WORLD.get().cloned()
 }
 
 /// Number of ranks (1 without MPI).
@@ -38,14 +50,10 @@ impl Ranks {
         Self((transport.size() > 1).then(|| Shared::new(transport)))
     }
 
-    /// This process's rank of `MPI_COMM_WORLD` under `mpirun -n K`, K > 1 (feature `mpi`); one
-    /// rank otherwise.
+    /// This process's rank of the installed world ([`install_world`]: `MPI_COMM_WORLD` under
+    /// `mpirun -n K`, K > 1); one rank otherwise.
     pub fn world() -> Self {
-        #[cfg(feature = "mpi")]
-        if let Some(world) = world() {
-            return Self::of(world);
-        }
-        Self::one()
+        Self(world())
     }
 
     /// Number of ranks.

@@ -1,5 +1,5 @@
 //! Checking a decomposition against the whole domain: the same run on blocks and on one grid,
-//! compared bit for bit (what the tests and `examples/mpi_check` do; a user can run it on a new
+//! compared bit for bit (what the tests and `lbm-mpi-rsmpi`'s `examples/mpi_check` do; a user can run it on a new
 //! machine or MPI library).
 
 use lbm_boundaries::DomainSides;

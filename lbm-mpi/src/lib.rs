@@ -11,9 +11,10 @@
 //! every rank computes exactly what the whole domain computes on its cells: bit for bit, for
 //! any number of ranks and threads per rank.
 //!
-//! Ranks talk through a [`Transport`]: `mpi::World` (feature `mpi`: rsmpi over the system's
-//! Open MPI or MPICH, run under `mpirun`), or [`Threads`], ranks as threads of one process,
-//! which tests the decomposition on a machine without MPI.
+//! Ranks talk through a [`Transport`]: `lbm_mpi_rsmpi::World` (the `lbm-mpi-rsmpi` crate: rsmpi
+//! over the system's Open MPI or MPICH, run under `mpirun`), or [`Threads`], ranks as threads of
+//! one process, which tests the decomposition on a machine without MPI. The MPI transport is a
+//! crate of its own so that enabling it recompiles nothing built on this one.
 //!
 //! Diagnostics that need the whole field (an error against a reference, a steady-state test)
 //! can have it on every rank: [`Blocks::gather_whole`] gathers the blocks on rank 0 in rank order
@@ -59,8 +60,6 @@
 
 pub mod blocks;
 pub mod check;
-#[cfg(feature = "mpi")]
-pub mod mpi;
 pub mod subdomain;
 pub mod transport;
 

@@ -1,5 +1,5 @@
 //! How ranks exchange halo data: the [`Transport`] trait, and [`Threads`], ranks as threads of
-//! one process (for tests and machines without MPI; MPI itself is `mpi::World`, feature `mpi`).
+//! one process (for tests and machines without MPI; MPI itself is `lbm_mpi_rsmpi::World`).
 
 use std::sync::Mutex;
 use std::sync::mpsc::{Receiver, Sender, channel};

@@ -1,4 +1,4 @@
-//! `bench` under `mpirun -n K` (feature `mpi`): the same periodic box cut into K blocks
+//! `bench` under `mpirun -n K` (a binary built with MPI): the same periodic box cut into K blocks
 //! (lbm-mpi), one per rank, timed from a common start; the slowest rank's time counts.
 
 use std::time::Instant;
@@ -6,8 +6,7 @@ use std::time::Instant;
 use anyhow::Result;
 use lbm_boundaries::DomainSides;
 use lbm_core::{Collision, Grid, Lattice, Real, Simulation};
-use lbm_mpi::mpi::World;
-use lbm_mpi::{Blocks, SubdomainSides, Transport};
+use lbm_mpi::{Blocks, Shared, SubdomainSides, Transport};
 
 use super::{Bench, BenchRun, fill_vortex};
 
@@ -17,7 +16,7 @@ pub fn run<L: Lattice, T: Real, C: Collision<L, T>>(
     bench: &Bench,
     grid: Grid,
     collision: C,
-    mut world: World,
+    mut world: Shared,
 ) -> Result<BenchRun> {
     if bench.storage.name() != T::NAME {
         anyhow::bail!(
@@ -28,7 +27,7 @@ pub fn run<L: Lattice, T: Real, C: Collision<L, T>>(
     }
     let (rank, ranks) = (world.rank(), world.size());
     let blocks = Blocks::new(grid, ranks)?;
-    let halo = SubdomainSides::new(&DomainSides::periodic(), &blocks, world)?;
+    let halo = SubdomainSides::new(&DomainSides::periodic(), &blocks, world.clone())?;
     let mut sim = Simulation::new(blocks.local_grid(rank), collision)
         .with_kernel(bench.kernel)
         .with_halo(halo)

@@ -2,7 +2,6 @@
 //! stepping against that kernel on the scene's grid.
 
 pub mod command;
-#[cfg(feature = "mpi")]
 pub mod decomposed;
 pub mod median;
 pub mod scaling;
@@ -118,7 +117,6 @@ impl Job for Bench {
             Some((nx, ny)) => Grid::new_2d(nx, ny)?,
             None => Grid::cube(L::D, self.n)?,
         };
-        #[cfg(feature = "mpi")]
         if let Some(world) = crate::ranks::world() {
             return decomposed::run(&self, grid, collision, world);
         }

@@ -9,8 +9,8 @@
 use lbm_boundaries::{DomainSides, Face, Profile, Shape, Side};
 use lbm_core::{D2Q9, D3Q19, Grid, Lattice, Streaming};
 use lbm_mpi::check::{block, differing, structured_state, whole_domain};
-use lbm_mpi::mpi::World;
 use lbm_mpi::{Blocks, Transport};
+use lbm_mpi_rsmpi::World;
 
 /// Runs `steps` on this rank's slab across `axis` and, on rank 0, the whole domain; false
 /// where any value differs (on rank 0; the other ranks return true).
@@ -53,7 +53,7 @@ fn agrees_on<L: Lattice>(
 }
 
 fn main() {
-    let universe = mpi::initialize().expect("MPI initialises once");
+    let universe = lbm_mpi_rsmpi::initialize().expect("MPI initialises once");
     let cavity = DomainSides::closed_box().with_wall(Face::YMax, [0.05, 0.0, 0.0]);
     // The conduit's channel: a parabolic inflow on the first rank, an outlet on the last.
     let channel = DomainSides::closed_box()

@@ -1,10 +1,10 @@
-//! The MPI transport (feature `mpi`): the ranks of `MPI_COMM_WORLD`, through rsmpi.
+//! `MPI_COMM_WORLD` as a [`Transport`], through rsmpi.
 
 use ::mpi::Tag;
 use ::mpi::topology::SimpleCommunicator;
 use ::mpi::traits::{Communicator, Destination, Source};
 
-use crate::transport::Transport;
+use lbm_mpi::Transport;
 
 /// Tag of halo data sent towards the lower rank.
 const TO_LOW: Tag = 1;
