@@ -3,9 +3,12 @@
 the machine's layout change (wall_seconds, mlups, threads, ranks, exchange_seconds_per_step,
 phase_seconds, and a run's identity run_id, at any depth).
 
-    python3 scripts/same_report.py one-rank.json two-ranks.json four-ranks.json
+    python3 scripts/same_report.py [--ranks 1,2,4] one-rank.json two-ranks.json four-ranks.json
 
-Exits 1, listing every difference, where a report differs from the first one. Values are
+Exits 1, listing every difference, where a report differs from the first one. With `--ranks`,
+also where a report's rank counts (every `ranks` key, at any depth; at least one) are not the
+count given for its file: the reports then come from runs that were decomposed as asked, not
+from K copies of a one-rank run. Values are
 compared as JSON text, so every float must match to its last digit (conduit writes floats
 with round-trip precision).
 """
@@ -41,14 +44,51 @@ def differences(a, b, path=""):
         yield f"{path or '.'}: {json.dumps(a)} != {json.dumps(b)}"
 
 
-def main(paths):
-    if len(paths) < 2:
+def rank_counts(value):
+    """Every value of a `ranks` key in `value`, at any depth."""
+    if isinstance(value, dict):
+        for key, item in value.items():
+            if key == "ranks":
+                yield item
+            else:
+                yield from rank_counts(item)
+    elif isinstance(value, list):
+        for item in value:
+            yield from rank_counts(item)
+
+
+def wrong_ranks(report, expected):
+    """Why `report` was not run on `expected` ranks (None where it was)."""
+    found = list(rank_counts(report))
+    if not found or any(count != expected for count in found):
+        return f"ranks {found}, expected {expected}"
+    return None
+
+
+def split_ranks(args):
+    """The `--ranks A,B,...` option (None without it) and the remaining arguments."""
+    if args[:1] != ["--ranks"] or len(args) < 2:
+        return None, args
+    try:
+        return [int(k) for k in args[1].split(",")], args[2:]
+    except ValueError:
+        sys.exit(f"--ranks = {args[1]}: expected comma-separated rank counts, one per file")
+
+
+def main(args):
+    ranks, paths = split_ranks(args)
+    if len(paths) < 2 or (ranks is not None and len(ranks) != len(paths)):
         sys.exit(__doc__)
     reports = []
     for path in paths:
         with open(path, encoding="utf-8") as f:
             reports.append(json.load(f))
     failed = False
+    for path, report, count in zip(paths, reports, ranks or []):
+        wrong = wrong_ranks(report, count)
+        if wrong:
+            print(f"{path}: {wrong}")
+            failed = True
     for path, report in zip(paths[1:], reports[1:]):
         found = list(differences(reports[0], report))
         for line in found:

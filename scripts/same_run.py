@@ -3,16 +3,17 @@
 (trajectories, collisions, forces) and every field file byte for byte, and summary.json apart
 from what timing and the machine's layout change (as scripts/same_report.py compares reports).
 
-    python3 scripts/same_run.py one-rank/ two-ranks/ four-ranks/
+    python3 scripts/same_run.py [--ranks 1,2,4] one-rank/ two-ranks/ four-ranks/
 
-Exits 1, listing every difference, where a folder differs from the first one.
+Exits 1, listing every difference, where a folder differs from the first one; with `--ranks`,
+also where a summary's rank counts are not the count given for its folder (same_report.py).
 """
 
 import json
 import os
 import sys
 
-from same_report import differences
+from same_report import differences, split_ranks, wrong_ranks
 
 FILES = ["trajectories.csv", "collisions.csv", "forces.csv"]
 
@@ -31,14 +32,25 @@ def read(path):
         return f.read()
 
 
-def main(folders):
-    if len(folders) < 2:
+def summary(folder):
+    with open(os.path.join(folder, "summary.json"), encoding="utf-8") as f:
+        return json.load(f)
+
+
+def main(args):
+    ranks, folders = split_ranks(args)
+    if len(folders) < 2 or (ranks is not None and len(ranks) != len(folders)):
         sys.exit(__doc__)
     first = folders[0]
     expected = outputs(first)
     if not expected:
         sys.exit(f"{first}: no run outputs")
     failed = False
+    for folder, count in zip(folders, ranks or []):
+        wrong = wrong_ranks(summary(folder), count)
+        if wrong:
+            print(f"{folder}/summary.json: {wrong}")
+            failed = True
     for folder in folders[1:]:
         found = outputs(folder)
         if found != expected:
@@ -49,11 +61,7 @@ def main(folders):
             if read(os.path.join(first, name)) != read(os.path.join(folder, name)):
                 print(f"{folder}/{name} differs from {first}/{name}")
                 failed = True
-        with open(os.path.join(first, "summary.json"), encoding="utf-8") as f:
-            a = json.load(f)
-        with open(os.path.join(folder, "summary.json"), encoding="utf-8") as f:
-            b = json.load(f)
-        for line in differences(a, b):
+        for line in differences(summary(first), summary(folder)):
             print(f"{folder}/summary.json differs from {first}/summary.json at {line}")
             failed = True
     if not failed:

@@ -32,6 +32,19 @@ pub enum DecompositionError {
     /// Zero ranks.
     #[error("ranks = 0 is out of range: at least 1")]
     NoRanks,
+    /// A rank count that no counts along the axes give, each within its axis's layers (a prime
+    /// larger than every extent, say); the nearest counts that do are named.
+    #[error(
+        "ranks = {ranks} cannot cut the {extents} grid into blocks of at least one cell (the counts along the axes multiply to the rank count, each at most its axis's cells); nearest that can: {nearest}"
+    )]
+    NoBlocks {
+        /// Ranks asked for.
+        ranks: usize,
+        /// The grid's cells along each axis, as `nx x ny (x nz)`.
+        extents: String,
+        /// The nearest rank counts below and above that can, as `a or b` (or `a`).
+        nearest: String,
+    },
     /// A side whose rule depends on the coordinate along the cut (an inlet profile across it),
     /// or that writes halo values by location rather than by the node that pulls them.
     #[error(
@@ -108,14 +121,7 @@ impl Blocks {
         let best = candidates.filter(fits).min_by_key(cost);
         match best {
             Some(counts) => Self::with_counts(global, counts),
-            None => {
-                let axis = (0..dim).max_by_key(|&a| (n[a], a == 1)).unwrap_or(0);
-                Err(DecompositionError::TooManyRanks {
-                    ranks,
-                    layers: n[axis],
-                    axis,
-                })
-            }
+            None => Err(no_blocks(&n[..dim], ranks)),
         }
     }
 
@@ -327,6 +333,39 @@ pub fn interior_values<L: Lattice, T: Real, S: Stored<T>>(f: &Populations<L, T, 
     values
 }
 
+/// The refusal of `ranks` on a grid of extents `n`, naming the nearest rank counts that fit.
+fn no_blocks(n: &[usize], ranks: usize) -> DecompositionError {
+    let cells: usize = n.iter().product();
+    // A count fits where it factors into counts, one per axis, each within its extent.
+    let fits = |k: usize| {
+        fn split(k: usize, n: &[usize]) -> bool {
+            match n {
+                [] => k == 1,
+                [first, rest @ ..] => {
+                    (1..=(*first).min(k)).any(|d| k.is_multiple_of(d) && split(k / d, rest))
+                }
+            }
+        }
+        split(k, n)
+    };
+    let below = (1..ranks).rev().find(|&k| fits(k));
+    let above = (ranks + 1..=cells).find(|&k| fits(k));
+    let nearest = match (below, above) {
+        (Some(b), Some(a)) => format!("{b} or {a}"),
+        (Some(k), None) | (None, Some(k)) => k.to_string(),
+        (None, None) => "1".to_string(),
+    };
+    DecompositionError::NoBlocks {
+        ranks,
+        extents: n
+            .iter()
+            .map(ToString::to_string)
+            .collect::<Vec<_>>()
+            .join(" x "),
+        nearest,
+    }
+}
+
 fn extents(grid: &Grid) -> [usize; 3] {
     [grid.nx(), grid.ny(), grid.nz()]
 }
@@ -477,13 +516,22 @@ mod tests {
                 .contains("ranks = 5 is out of range: 1 to 4"),
             "{err}"
         );
-        // Seven ranks fit neither 5 columns nor 3 rows.
+        // Seven ranks fit neither 5 columns nor 3 rows, but 6 (2 x 3) and 8 (4 x 2) do.
         let err = Blocks::new(Grid::new_2d(5, 3).unwrap(), 7).unwrap_err();
         assert!(
             err.to_string()
-                .contains("ranks = 7 is out of range: 1 to 5"),
+                .contains("ranks = 7 cannot cut the 5 x 3 grid")
+                && err.to_string().ends_with("nearest that can: 6 or 8"),
             "{err}"
         );
+        let err = Blocks::new(Grid::new_2d(2, 2).unwrap(), 3).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "ranks = 3 cannot cut the 2 x 2 grid into blocks of at least one cell (the counts along the axes multiply to the rank count, each at most its axis's cells); nearest that can: 2 or 4"
+        );
+        // Past every cell: the largest count that fits.
+        let err = Blocks::new(Grid::new_3d(2, 2, 2).unwrap(), 9).unwrap_err();
+        assert!(err.to_string().ends_with("nearest that can: 8"), "{err}");
         assert_eq!(
             Blocks::new(Grid::new_2d(8, 4).unwrap(), 0),
             Err(DecompositionError::NoRanks)

@@ -215,7 +215,11 @@ fn reduced_storage_and_too_many_ranks_are_refused_by_name() {
             .to_string()
     });
     for e in errors {
-        assert!(e.contains("ranks = 3 is out of range: 1 to 2"), "{e}");
+        assert!(
+            e.contains("ranks = 3 cannot cut the 2 x 2 grid")
+                && e.contains("nearest that can: 2 or 4"),
+            "{e}"
+        );
     }
 }
 
