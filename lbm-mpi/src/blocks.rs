@@ -98,11 +98,6 @@ impl Blocks {
         }
         let dim = global.dim();
         let n = extents(&global);
-        let divisors = |k: usize| (1..=k).filter(move |&d| k.is_multiple_of(d));
-        let candidates = divisors(ranks)
-            .flat_map(|px| divisors(ranks / px).map(move |py| [px, py, ranks / px / py]));
-        let fits =
-            |counts: &[usize; 3]| (0..3).all(|a| counts[a] <= n[a] && (a < dim || counts[a] == 1));
         // Halo cells of the largest block, then cut axes, then x and z cut (fewer is better).
         let cost = |counts: &[usize; 3]| {
             let block: [usize; 3] = core::array::from_fn(|a| n[a].div_ceil(counts[a]));
@@ -118,10 +113,9 @@ impl Blocks {
             let cuts = counts.iter().filter(|&&c| c > 1).count();
             (face_cells, cuts, counts[0], counts[2])
         };
-        let best = candidates.filter(fits).min_by_key(cost);
-        match best {
+        match fitting_counts(&global, ranks).min_by_key(cost) {
             Some(counts) => Self::with_counts(global, counts),
-            None => Err(no_blocks(&n[..dim], ranks)),
+            None => Err(no_blocks(&global, ranks)),
         }
     }
 
@@ -333,22 +327,23 @@ pub fn interior_values<L: Lattice, T: Real, S: Stored<T>>(f: &Populations<L, T, 
     values
 }
 
-/// The refusal of `ranks` on a grid of extents `n`, naming the nearest rank counts that fit.
-fn no_blocks(n: &[usize], ranks: usize) -> DecompositionError {
+/// Every way to write `ranks` as counts along the axes whose product it is, each count within
+/// its axis's cells (1 along z in 2D).
+fn fitting_counts(global: &Grid, ranks: usize) -> impl Iterator<Item = [usize; 3]> {
+    let (n, dim) = (extents(global), global.dim());
+    let divisors = |k: usize| (1..=k).filter(move |&d| k.is_multiple_of(d));
+    divisors(ranks)
+        .flat_map(move |px| divisors(ranks / px).map(move |py| [px, py, ranks / px / py]))
+        .filter(move |counts| (0..3).all(|a| counts[a] <= n[a] && (a < dim || counts[a] == 1)))
+}
+
+/// The refusal of `ranks` on `global`, naming the nearest rank counts that fit.
+fn no_blocks(global: &Grid, ranks: usize) -> DecompositionError {
+    let n = &extents(global)[..global.dim()];
     let cells: usize = n.iter().product();
-    // A count fits where it factors into counts, one per axis, each within its extent.
-    let fits = |k: usize| {
-        fn split(k: usize, n: &[usize]) -> bool {
-            match n {
-                [] => k == 1,
-                [first, rest @ ..] => {
-                    (1..=(*first).min(k)).any(|d| k.is_multiple_of(d) && split(k / d, rest))
-                }
-            }
-        }
-        split(k, n)
-    };
-    let below = (1..ranks).rev().find(|&k| fits(k));
+    let fits = |k: usize| fitting_counts(global, k).next().is_some();
+    // Every cell a block of its own always fits: no search goes past it.
+    let below = (1..ranks.min(cells + 1)).rev().find(|&k| fits(k));
     let above = (ranks + 1..=cells).find(|&k| fits(k));
     let nearest = match (below, above) {
         (Some(b), Some(a)) => format!("{b} or {a}"),
