@@ -5,7 +5,9 @@ Usage: python3 scripts/check_fields.py OUT_DIR   (OUT_DIR: `conduit run --out OU
 
 Needs the `vtk` and `numpy` packages (`python3 -m pip install vtk numpy`). For each model's
 `fields/<model>.pvd` series: the collection parses, starts at t = 0 and lists a field (part 0)
-and the disks (part 1) at every time; every `.vti` opens with vtkXMLImageDataReader and holds
+and the disks (part 1) at every time; every `.vti` opens with vtkXMLImageDataReader (a `.pvti`,
+written with `run.field_files = "per-rank"`, with vtkXMLPImageDataReader, which assembles its
+pieces) and holds
 density (kg/m^3), pressure (Pa), velocity (m/s, 3 components), vorticity (1/s) and solid, all
 finite and in SI ranges, with its TIME field equal to the collection's time; every `.vtp` opens
 with vtkXMLPolyDataReader and holds one polygon per disk of the scene with its id, radius,
@@ -21,7 +23,7 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 from vtkmodules.util.numpy_support import vtk_to_numpy
-from vtkmodules.vtkIOXML import vtkXMLImageDataReader, vtkXMLPolyDataReader
+from vtkmodules.vtkIOXML import vtkXMLImageDataReader, vtkXMLPImageDataReader, vtkXMLPolyDataReader
 
 
 def fail(message):
@@ -89,8 +91,14 @@ def main():
             t = float(d.get("timestep"))
             where = f"{path} (t = {t} s)"
             if d.get("part") == "0":
-                largest_frame = max(largest_frame, os.path.getsize(path))
-                image = read(vtkXMLImageDataReader, path)
+                if path.endswith(".pvti"):
+                    image = read(vtkXMLPImageDataReader, path)
+                    pieces = [os.path.join(os.path.dirname(path), p.get("Source"))
+                              for p in ET.parse(path).getroot().findall("./PImageData/Piece")]
+                    largest_frame = max(largest_frame, sum(os.path.getsize(p) for p in pieces))
+                else:
+                    largest_frame = max(largest_frame, os.path.getsize(path))
+                    image = read(vtkXMLImageDataReader, path)
                 if abs(time_of(image, where) - t) > 1e-12 * max(1.0, t):
                     fail(f"{where}: TIME {time_of(image, where)} differs from the series")
                 n = image.GetNumberOfPoints()

@@ -86,4 +86,28 @@ impl Ranks {
                 .any(|v| v == &[1.0]),
         }
     }
+
+    /// The message of the first rank (in rank order) whose `here` holds one, with that rank:
+    /// every rank learns what failed where, though only rank 0 prints (every rank calls this at
+    /// the same point).
+    pub fn first_message(&self, here: Option<String>) -> Option<(usize, String)> {
+        let Some(mut t) = self.transport() else {
+            return here.map(|m| (0, m));
+        };
+        // The text travels as its bytes, one value each, after a flag for whether there is one.
+        let own: Vec<f64> = match &here {
+            Some(m) => std::iter::once(1.0)
+                .chain(m.bytes().map(f64::from))
+                .collect(),
+            None => vec![0.0],
+        };
+        t.all_gather(own)
+            .into_iter()
+            .enumerate()
+            .find(|(_, v)| v.first() == Some(&1.0))
+            .map(|(rank, v)| {
+                let bytes: Vec<u8> = v[1..].iter().map(|&b| b as u8).collect();
+                (rank, String::from_utf8_lossy(&bytes).into_owned())
+            })
+    }
 }

@@ -1,5 +1,6 @@
-//! VTK XML files that ParaView and VTK's own readers open: image data (`.vti`) for the fields,
-//! poly data (`.vtp`) for the disks, and the `.pvd` collection that makes them one time series.
+//! VTK XML files that ParaView and VTK's own readers open: image data (`.vti`) for the fields
+//! (a parallel image, `.pvti`, where each rank writes a piece), poly data (`.vtp`) for the disks,
+//! and the `.pvd` collection that makes them one time series.
 //!
 //! Written by hand rather than with `vtkio` (0.6, 2021; its XML writer has no compressed
 //! appended data and would bring an older `quick-xml` and `nom`): the format needs a few lines of
@@ -43,10 +44,20 @@ impl Scalar {
 
 /// One data array of a dataset: its XML element and its bytes in the appended section.
 struct Array {
-    name: String,
-    scalar: Scalar,
-    components: usize,
+    info: ArrayInfo,
     offset: usize,
+}
+
+/// What a data array holds: its name, element type and components per tuple (what a parallel
+/// file lists of its pieces' arrays).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ArrayInfo {
+    /// The array's name.
+    pub name: String,
+    /// Its element type.
+    pub scalar: Scalar,
+    /// Values per tuple.
+    pub components: usize,
 }
 
 /// The appended section of one file: arrays compressed one after the other.
@@ -81,9 +92,11 @@ impl Appended {
             self.bytes.extend_from_slice(&b);
         }
         self.arrays.push(Array {
-            name: name.into(),
-            scalar,
-            components,
+            info: ArrayInfo {
+                name: name.into(),
+                scalar,
+                components,
+            },
             offset,
         });
         self.arrays.len() - 1
@@ -112,11 +125,19 @@ impl Appended {
         let a = &self.arrays[index];
         format!(
             "<DataArray type=\"{}\" Name=\"{}\" NumberOfComponents=\"{}\" format=\"appended\" offset=\"{}\"/>",
-            a.scalar.name(),
-            a.name,
-            a.components,
+            a.info.scalar.name(),
+            a.info.name,
+            a.info.components,
             a.offset
         )
+    }
+
+    /// What arrays `indices` hold, in that order.
+    pub fn infos(&self, indices: &[usize]) -> Vec<ArrayInfo> {
+        indices
+            .iter()
+            .map(|&i| self.arrays[i].info.clone())
+            .collect()
     }
 
     /// The `<DataArray>` elements of `indices`, one per line.
@@ -148,17 +169,38 @@ fn finish(path: &Path, mut xml: String, appended: &Appended) -> Result<()> {
     std::fs::write(path, bytes).with_context(|| format!("cannot write {}", path.display()))
 }
 
-/// A 2D image: `nx` x `ny` points at spacing `dx` from `origin` (m).
+/// A 2D image, or a piece of one: `nx` x `ny` points at spacing `dx`, the first one the point
+/// `start` of the whole image, which starts at `origin` (m).
 pub struct Image {
     /// Points along x and y.
     pub size: (usize, usize),
-    /// Position of the first point (m).
+    /// Indices of the first point in the whole image ((0, 0) for a whole image).
+    pub start: (usize, usize),
+    /// Position of the whole image's first point (m).
     pub origin: [f64; 2],
     /// Point spacing (m).
     pub spacing: f64,
 }
 
-/// Writes image data with the point arrays `point_arrays` of `appended` at physical `time`.
+impl Image {
+    /// VTK's extent: the first and last point index along x, y and z.
+    fn extent(&self) -> String {
+        let ((nx, ny), (sx, sy)) = (self.size, self.start);
+        let last = |start: usize, n: usize| (start + n).saturating_sub(1);
+        format!("{sx} {} {sy} {} 0 0", last(sx, nx), last(sy, ny))
+    }
+
+    /// The `Origin` and `Spacing` attributes.
+    fn placement(&self) -> String {
+        format!(
+            "Origin=\"{:e} {:e} 0\" Spacing=\"{:e} {:e} {:e}\"",
+            self.origin[0], self.origin[1], self.spacing, self.spacing, self.spacing
+        )
+    }
+}
+
+/// Writes image data (a whole image or a piece of one) with the point arrays `point_arrays` of
+/// `appended` at physical `time`.
 pub fn write_image(
     path: &Path,
     image: &Image,
@@ -166,19 +208,51 @@ pub fn write_image(
     appended: &Appended,
     point_arrays: &[usize],
 ) -> Result<()> {
-    let (nx, ny) = image.size;
-    let extent = format!("0 {} 0 {} 0 0", nx.saturating_sub(1), ny.saturating_sub(1));
+    // A piece's file is an image of its own: its whole extent is its piece's.
+    let extent = image.extent();
     let mut xml = String::from(PROLOGUE);
     xml += &file_element("ImageData");
     xml += &format!(
-        "<ImageData WholeExtent=\"{extent}\" Origin=\"{:e} {:e} 0\" Spacing=\"{:e} {:e} {:e}\">\n",
-        image.origin[0], image.origin[1], image.spacing, image.spacing, image.spacing
+        "<ImageData WholeExtent=\"{extent}\" {}>\n",
+        image.placement()
     );
     xml += &time_field(time);
     xml += &format!("<Piece Extent=\"{extent}\">\n<PointData>\n");
     xml += &appended.elements(point_arrays);
     xml += "</PointData>\n<CellData>\n</CellData>\n</Piece>\n</ImageData>\n";
     finish(path, xml, appended)
+}
+
+/// Writes a parallel image (`.pvti`): the whole image `whole`, whose point arrays `arrays` its
+/// `pieces` hold, each a piece's image and its file relative to the `.pvti`. VTK's parallel
+/// readers (and ParaView) assemble the pieces into the whole image.
+pub fn write_parallel_image(
+    path: &Path,
+    whole: &Image,
+    arrays: &[ArrayInfo],
+    pieces: &[(Image, String)],
+) -> Result<()> {
+    let mut xml = String::from(PROLOGUE);
+    xml += "<VTKFile type=\"PImageData\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n";
+    xml += &format!(
+        "<PImageData WholeExtent=\"{}\" GhostLevel=\"0\" {}>\n<PPointData>\n",
+        whole.extent(),
+        whole.placement()
+    );
+    for a in arrays {
+        xml += &format!(
+            "<PDataArray type=\"{}\" Name=\"{}\" NumberOfComponents=\"{}\"/>\n",
+            a.scalar.name(),
+            a.name,
+            a.components
+        );
+    }
+    xml += "</PPointData>\n";
+    for (image, file) in pieces {
+        xml += &format!("<Piece Extent=\"{}\" Source=\"{file}\"/>\n", image.extent());
+    }
+    xml += "</PImageData>\n</VTKFile>\n";
+    std::fs::write(path, xml).with_context(|| format!("cannot write {}", path.display()))
 }
 
 /// Closed polygons, one cell per polygon, with cell arrays.
@@ -257,37 +331,110 @@ pub fn write_collection(path: &Path, entries: &[Entry]) -> Result<()> {
     std::fs::write(path, xml).with_context(|| format!("cannot write {}", path.display()))
 }
 
+/// An image file as [`read_image`] reads it back: its extent and its point arrays.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ImageFile {
+    /// The piece's extent: first and last point index along x, y and z.
+    pub extent: [usize; 6],
+    /// Each point array: what it holds and its values' little-endian bytes.
+    pub arrays: Vec<(ArrayInfo, Vec<u8>)>,
+}
+
+/// Reads back an image file (`.vti`) that [`write_image`] wrote: the extent of its piece and
+/// its arrays, decompressed. Not a general VTK reader: it knows this module's layout only.
+pub fn read_image(path: &Path) -> Result<ImageFile> {
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let marker = b"<AppendedData encoding=\"raw\">\n_";
+    let at = bytes
+        .windows(marker.len())
+        .position(|w| w == marker)
+        .with_context(|| format!("{}: no appended data", path.display()))?;
+    let xml = std::str::from_utf8(&bytes[..at])
+        .with_context(|| format!("{}: the XML is not UTF-8", path.display()))?;
+    let section = &bytes[at + marker.len()..];
+    let attribute = |element: &str, name: &str| -> Option<String> {
+        let start = element.find(&format!(" {name}=\""))? + name.len() + 3;
+        let len = element[start..].find('"')?;
+        Some(element[start..start + len].to_string())
+    };
+    let bad = |what: &str| anyhow::anyhow!("{}: {what}", path.display());
+    let piece = xml
+        .split("<Piece ")
+        .nth(1)
+        .ok_or_else(|| bad("no <Piece>"))?;
+    let extent: Vec<usize> = attribute(&format!(" {piece}"), "Extent")
+        .ok_or_else(|| bad("no piece extent"))?
+        .split_whitespace()
+        .map(str::parse)
+        .collect::<Result<_, _>>()
+        .map_err(|_| bad("an extent that is not six whole numbers"))?;
+    let extent: [usize; 6] = extent
+        .try_into()
+        .map_err(|_| bad("an extent that is not six whole numbers"))?;
+    let mut arrays = Vec::new();
+    for element in xml.split("<DataArray ").skip(1) {
+        let element = format!(" {}", element.split("/>").next().unwrap_or_default());
+        let Some(offset) = attribute(&element, "offset") else {
+            continue; // the ASCII `TIME` field data
+        };
+        let scalar = match attribute(&element, "type").as_deref() {
+            Some("Float32") => Scalar::Float32,
+            Some("Float64") => Scalar::Float64,
+            Some("Int32") => Scalar::Int32,
+            _ => return Err(bad("an array of an unknown type")),
+        };
+        let info = ArrayInfo {
+            name: attribute(&element, "Name").ok_or_else(|| bad("an array without a name"))?,
+            scalar,
+            components: attribute(&element, "NumberOfComponents")
+                .and_then(|c| c.parse().ok())
+                .ok_or_else(|| bad("an array without its components"))?,
+        };
+        let offset: usize = offset.parse().map_err(|_| bad("a bad array offset"))?;
+        let values = decompress(section, offset).ok_or_else(|| bad("a damaged array"))?;
+        arrays.push((info, values));
+    }
+    Ok(ImageFile { extent, arrays })
+}
+
+/// The bytes of the array at `offset` of an appended section: its header (block count, block
+/// size, the last block's size, each block's compressed size), then its xz blocks.
+fn decompress(section: &[u8], offset: usize) -> Option<Vec<u8>> {
+    use std::io::Read;
+    let word = |i: usize| -> Option<usize> {
+        let at = offset.checked_add(8 * i)?;
+        Some(u64::from_le_bytes(section.get(at..at + 8)?.try_into().ok()?) as usize)
+    };
+    let (blocks, block, last) = (word(0)?, word(1)?, word(2)?);
+    let mut at = offset + 8 * (3 + blocks);
+    let mut out = Vec::new();
+    for b in 0..blocks {
+        let size = word(3 + b)?;
+        let mut raw = Vec::new();
+        liblzma::read::XzDecoder::new(section.get(at..at + size)?)
+            .read_to_end(&mut raw)
+            .ok()?;
+        let expected = if b + 1 == blocks && last > 0 {
+            last
+        } else {
+            block
+        };
+        if raw.len() != expected {
+            return None;
+        }
+        out.extend(raw);
+        at += size;
+    }
+    Some(out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use liblzma::read::XzDecoder;
-    use std::io::Read;
 
     /// Reads array `offset` of an appended section back (the layout VTK's reader expects).
     fn read_back(section: &[u8], offset: usize) -> Vec<u8> {
-        let word = |i: usize| {
-            let at = offset + 8 * i;
-            u64::from_le_bytes(section[at..at + 8].try_into().unwrap()) as usize
-        };
-        let (blocks, block, last) = (word(0), word(1), word(2));
-        let mut at = offset + 8 * (3 + blocks);
-        let mut out = Vec::new();
-        for b in 0..blocks {
-            let size = word(3 + b);
-            let mut raw = Vec::new();
-            XzDecoder::new(&section[at..at + size])
-                .read_to_end(&mut raw)
-                .unwrap();
-            let expected = if b + 1 == blocks && last > 0 {
-                last
-            } else {
-                block
-            };
-            assert_eq!(raw.len(), expected);
-            out.extend(raw);
-            at += size;
-        }
-        out
+        decompress(section, offset).expect("an array this module wrote")
     }
 
     #[test]
@@ -309,6 +456,52 @@ mod tests {
             .collect();
         assert_eq!(back, large);
         assert!(a.element(l).contains("NumberOfComponents=\"3\""));
+    }
+
+    /// A piece is an image of its own whose extent starts where the piece lies in the whole
+    /// image; it reads back with that extent and its arrays; the parallel image names each
+    /// piece with its extent and lists the arrays the pieces hold.
+    #[test]
+    fn pieces_read_back_with_their_extent_and_the_parallel_image_names_them() {
+        let dir = std::env::temp_dir().join(format!("conduit-pvti-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let piece = |start: usize, size: usize| Image {
+            size: (size, 2),
+            start: (start, 0),
+            origin: [0.5, 0.5],
+            spacing: 1.0,
+        };
+        let mut arrays = Appended::default();
+        let density: Vec<f32> = (0..8).map(|i| i as f32 + 0.25).collect();
+        let solid: Vec<i32> = (0..8).map(|i| i % 3).collect();
+        let ids = [arrays.f32("d", 1, &density), arrays.i32("s", &solid)];
+        let path = dir.join("p_1.vti");
+        write_image(&path, &piece(3, 4), 0.5, &arrays, &ids).unwrap();
+        let back = read_image(&path).unwrap();
+        assert_eq!(back.extent, [3, 6, 0, 1, 0, 0]);
+        let infos = arrays.infos(&ids);
+        assert_eq!(back.arrays.len(), 2);
+        assert_eq!(back.arrays[0].0, infos[0]);
+        let d: Vec<u8> = density.iter().flat_map(|v| v.to_le_bytes()).collect();
+        let s: Vec<u8> = solid.iter().flat_map(|v| v.to_le_bytes()).collect();
+        assert_eq!(back.arrays[0].1, d);
+        assert_eq!((&back.arrays[1].0, &back.arrays[1].1), (&infos[1], &s));
+        let whole = piece(0, 10);
+        let pieces = [
+            (piece(0, 4), "p_0.vti".to_string()),
+            (piece(3, 7), "p_1.vti".into()),
+        ];
+        let pvti = dir.join("p.pvti");
+        write_parallel_image(&pvti, &whole, &infos, &pieces).unwrap();
+        let text = std::fs::read_to_string(&pvti).unwrap();
+        assert!(text.contains("<PImageData WholeExtent=\"0 9 0 1 0 0\" GhostLevel=\"0\""));
+        assert!(text.contains("<Piece Extent=\"0 3 0 1 0 0\" Source=\"p_0.vti\"/>"));
+        assert!(text.contains("<Piece Extent=\"3 9 0 1 0 0\" Source=\"p_1.vti\"/>"));
+        assert!(
+            text.contains("<PDataArray type=\"Float32\" Name=\"d\" NumberOfComponents=\"1\"/>")
+        );
+        assert!(text.contains("<PDataArray type=\"Int32\" Name=\"s\" NumberOfComponents=\"1\"/>"));
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

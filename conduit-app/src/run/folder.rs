@@ -33,7 +33,7 @@ pub fn outputs_in(out: &Path) -> Result<Vec<PathBuf>> {
         for e in entries.flatten() {
             if e.path()
                 .extension()
-                .is_some_and(|x| x == "vti" || x == "vtp" || x == "pvd")
+                .is_some_and(|x| ["vti", "pvti", "vtp", "pvd"].iter().any(|e| x == *e))
             {
                 found.push(e.path());
             }
@@ -43,10 +43,17 @@ pub fn outputs_in(out: &Path) -> Result<Vec<PathBuf>> {
     Ok(found)
 }
 
-/// The step of a field file `<model>_<step>.vti` or `<model>_disks_<step>.vtp`.
+/// The step of a field file `<model>_<step>.vti` (or `.pvti`, or a rank's piece
+/// `<model>_<step>_p<rank>.vti`) or `<model>_disks_<step>.vtp`.
 fn field_step(path: &Path) -> Option<u64> {
     let stem = path.file_stem()?.to_str()?;
-    stem.rsplit('_').next()?.parse().ok()
+    let mut parts = stem.rsplit('_');
+    let last = parts.next()?;
+    let is_piece = last
+        .strip_prefix('p')
+        .is_some_and(|rank| !rank.is_empty() && rank.bytes().all(|b| b.is_ascii_digit()));
+    let step = if is_piece { parts.next()? } else { last };
+    step.parse().ok()
 }
 
 /// Makes `out` ready for `run`: created, test-written, and holding no other run's outputs
@@ -90,7 +97,9 @@ pub fn prepare(out: &Path, run: &Run, overwrite: bool, resumed_from: Option<&Pat
     } else if ours {
         let now = run.outcome().steps;
         for path in existing {
-            if path.extension().is_some_and(|x| x == "vti" || x == "vtp")
+            if path
+                .extension()
+                .is_some_and(|x| ["vti", "pvti", "vtp"].iter().any(|e| x == *e))
                 && field_step(&path).is_some_and(|s| s > now)
             {
                 let _ = std::fs::remove_file(&path);
@@ -124,6 +133,15 @@ mod tests {
             field_step(Path::new("fields/resolved_disks_00000300.vtp")),
             Some(300)
         );
+        assert_eq!(
+            field_step(Path::new("fields/resolved_00000300.pvti")),
+            Some(300)
+        );
+        assert_eq!(
+            field_step(Path::new("fields/resolved_00000300_p12.vti")),
+            Some(300)
+        );
         assert_eq!(field_step(Path::new("fields/x.vti")), None);
+        assert_eq!(field_step(Path::new("fields/x_p.vti")), None);
     }
 }

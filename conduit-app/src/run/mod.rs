@@ -28,7 +28,7 @@ use lbm_particles::Disk;
 use serde::{Deserialize, Serialize};
 
 use crate::dispatch::OperatorArg;
-use crate::scene::{Derived, Scene, SceneHold};
+use crate::scene::{Derived, FieldFiles, Scene, SceneHold};
 pub use build::{WALL_NAMES, walls};
 use fluid::{FluidSide, Sampled};
 use particles::{Hydro, ParticleSide};
@@ -604,9 +604,12 @@ impl Run {
                 // A resumed run lists only the frames up to its checkpoint.
                 self.write_collections(out)
             };
-            if self.ranks.any(written.is_err()) {
+            let failed = self
+                .ranks
+                .first_message(written.as_ref().err().map(|e| format!("{e:#}")));
+            if let Some((rank, message)) = failed {
                 written?;
-                bail!("rank 0 could not write the first fields");
+                bail!("rank {rank} could not write the first fields: {message}");
             }
         }
         let progress = output::Progress::new(total, self.outcome.steps, options);
@@ -641,10 +644,12 @@ impl Run {
                     self.collect_phases();
                 }
             }
-            if let Some(out) = options.out.as_ref().filter(|_| root) {
+            if let Some(out) = options.out.as_ref() {
                 let last = interrupted.is_some() || self.outcome.failure.is_some();
                 let flush_due = last || step.is_multiple_of(self.derived.health_every);
                 let written = (|| -> Result<()> {
+                    // Only rank 0 has a sink, and only rank 0 writes checkpoints; every rank
+                    // writes its piece of the fields where they are written per rank.
                     if let Some(sink) = sink.as_mut() {
                         sink.append(&self.outcome)?;
                         if flush_due {
@@ -656,6 +661,7 @@ impl Run {
                         self.write_fields(out)?;
                     }
                     if let Some(every) = options.checkpoint_every
+                        && root
                         && step < total
                         && self.outcome.failure.is_none()
                         && (step.is_multiple_of(every) || interrupted.is_some())
@@ -674,7 +680,17 @@ impl Run {
             output_seconds += t_out.elapsed().as_secs_f64();
             progress.set(step);
             let stop = self.outcome.failure.is_some() || interrupted.is_some();
-            if self.ranks.any(write_error.is_some()) || stop {
+            let failed = self
+                .ranks
+                .first_message(write_error.as_ref().map(|e| format!("{e:#}")));
+            if let Some((rank, message)) = failed {
+                // Every rank stops with the first failing rank's reason (rank 0 prints it).
+                if write_error.is_none() || rank != self.ranks.rank() {
+                    write_error = Some(anyhow::anyhow!("rank {rank}: {message}"));
+                }
+                break;
+            }
+            if stop {
                 break;
             }
         }
@@ -777,10 +793,15 @@ impl Run {
     }
 
     /// Writes the fields and disks of every model at the current step into `out/fields`, and
-    /// the models' `.pvd` series (on several ranks: every rank gathers, the first writes).
+    /// the models' `.pvd` series (on several ranks: every rank gathers; the first writes, or,
+    /// with `run.field_files = "per-rank"`, every rank writes its piece of each field and the
+    /// first the `.pvti` naming them). No rank waits on another here, so a rank whose writing
+    /// fails does not hold up the rest; the caller agrees on the outcome.
     pub fn write_fields(&mut self, out: &Path) -> Result<()> {
         self.sync_fluids();
-        if !self.ranks.is_root() {
+        let per_rank = self.scene.run.field_files == FieldFiles::PerRank;
+        let root = self.ranks.is_root();
+        if !root && !per_rank {
             return Ok(());
         }
         let dir = out.join("fields");
@@ -788,20 +809,50 @@ impl Run {
             .with_context(|| format!("cannot create {}", dir.display()))?;
         for (m, model) in self.models.iter().enumerate() {
             let disks = model.particles.as_ref().map_or(&[][..], |p| p.disks());
-            let names = output::write_frame(
-                &dir,
-                &self.outcome.models[m],
-                model.resolved,
-                self.outcome.steps,
-                model.fluid.as_ref(),
-                disks,
-                &self.scene,
-                &self.derived,
-            )?;
-            for name in names {
-                let path = format!("fields/{name}");
-                if !self.outcome.fields.contains(&path) {
-                    self.outcome.fields.push(path);
+            let name = &self.outcome.models[m];
+            let names: Vec<String> = if per_rank {
+                let (nx, ny) = model.fluid.size();
+                // The pieces are the ranks' slabs of whole columns, as the fluid is cut.
+                let slabs =
+                    lbm_mpi::Blocks::along(lbm_core::Grid::new_2d(nx, ny)?, 0, self.ranks.count())
+                        .context("the fields are cut into one piece of columns per rank")?;
+                let starts: Vec<usize> = (0..slabs.ranks()).map(|r| slabs.offset(r)[0]).collect();
+                let written = output::write_frame_piece(
+                    &dir,
+                    name,
+                    model.resolved,
+                    self.outcome.steps,
+                    model.fluid.as_ref(),
+                    disks,
+                    &self.scene,
+                    &self.derived,
+                    &starts,
+                    self.ranks.rank(),
+                )?;
+                // Every piece is listed (rank 0 knows their names): a run's files, for copying.
+                [written.parallel, written.disks]
+                    .into_iter()
+                    .chain(written.pieces)
+                    .collect()
+            } else {
+                output::write_frame(
+                    &dir,
+                    name,
+                    model.resolved,
+                    self.outcome.steps,
+                    model.fluid.as_ref(),
+                    disks,
+                    &self.scene,
+                    &self.derived,
+                )?
+                .into()
+            };
+            if root {
+                for name in names {
+                    let path = format!("fields/{name}");
+                    if !self.outcome.fields.contains(&path) {
+                        self.outcome.fields.push(path);
+                    }
                 }
             }
         }

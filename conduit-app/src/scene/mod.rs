@@ -218,6 +218,28 @@ pub struct RunSpec {
     pub field_interval: f64,
     /// Time between health checks (s).
     pub health_interval: f64,
+    /// How each frame's fields are written: one file, or one piece per rank and a `.pvti`
+    /// naming them. Left out of the scene's JSON at its default, so that checkpoints of
+    /// earlier scenes still match.
+    #[serde(default, skip_serializing_if = "is_default_field_files")]
+    pub field_files: FieldFiles,
+}
+
+/// How a frame's fields are written.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FieldFiles {
+    /// One `.vti` per frame, written by the first rank from the whole field: the same files
+    /// on any number of ranks.
+    #[default]
+    Whole,
+    /// Each rank writes its own columns' piece (`<model>_<step>_p<rank>.vti`) and the first
+    /// rank a parallel image (`<model>_<step>.pvti`) naming them (VTK's parallel format).
+    PerRank,
+}
+
+fn is_default_field_files(f: &FieldFiles) -> bool {
+    *f == FieldFiles::default()
 }
 
 /// How the hydrodynamic force on the disks is found.

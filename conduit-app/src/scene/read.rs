@@ -131,6 +131,7 @@ pub fn allowed(path: &str) -> Option<&'static str> {
             "a finite number > 0 (s)"
         }
         "run.field_interval" => "a finite number >= 0 (s; 0: no fields)",
+        "run.field_files" => "one of \"whole\", \"per-rank\"",
         "particles.force_models" => "a list of \"resolved\" and/or \"explicit\"",
         "particles.restitution" => "a number in [0, 1]",
         "particles.friction"

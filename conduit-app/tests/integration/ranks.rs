@@ -412,6 +412,210 @@ fn a_checkpoint_of_two_ranks_resumes_on_one_three_and_four() {
     let _ = std::fs::remove_dir_all(&tmp);
 }
 
+/// The pieces a parallel image (`.pvti`) names: each one's extent and file.
+fn pvti_pieces(text: &str) -> Vec<([usize; 6], String)> {
+    text.split("<Piece Extent=\"")
+        .skip(1)
+        .map(|rest| {
+            let (extent, rest) = rest.split_once('"').unwrap();
+            let source = rest.split("Source=\"").nth(1).unwrap();
+            let extent: Vec<usize> = extent.split(' ').map(|v| v.parse().unwrap()).collect();
+            (
+                extent.try_into().unwrap(),
+                source.split('"').next().unwrap().into(),
+            )
+        })
+        .collect()
+}
+
+/// With `run.field_files = "per-rank"` each of 1, 2 and 3 ranks writes its piece of every
+/// frame and rank 0 a `.pvti` naming them; the pieces, assembled as VTK's parallel reader
+/// does (each piece at its extent), hold the whole frame's values bit for bit, cover it, and
+/// share one column with the next; the disks, the CSVs and the series (`.pvti` for `.vti`) are
+/// the whole run's.
+#[test]
+fn per_rank_pieces_assemble_to_the_whole_frames() {
+    use conduit_app::run::{Options, Run};
+    use conduit_app::scene::FieldFiles;
+    use conduit_app::vtk::read_image;
+    let tmp = std::env::temp_dir().join(format!("conduit-ranks-pieces-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&tmp);
+    let scene = |files: FieldFiles| {
+        let mut scene = straddling_scene();
+        scene.run.duration = 0.025;
+        scene.run.field_interval = 0.0125;
+        scene.run.field_files = files;
+        scene
+    };
+    let options = |out: &std::path::Path| Options {
+        out: Some(out.to_path_buf()),
+        checkpoint_every: None,
+        progress_bar: false,
+        progress: false,
+        keep_checkpoints: 0,
+        handle_signals: false,
+    };
+    let whole = tmp.join("whole");
+    std::fs::create_dir_all(&whole).unwrap();
+    Run::new(scene(FieldFiles::Whole))
+        .unwrap()
+        .run_to_end(&options(&whole))
+        .unwrap();
+    let frames: Vec<String> = std::fs::read_dir(whole.join("fields"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .filter(|n| n.ends_with(".vti"))
+        .collect();
+    // Two models, three frames each (steps 0, 120, 240).
+    assert_eq!(frames.len(), 6, "{frames:?}");
+    for count in [1, 2, 3] {
+        let out = tmp.join(format!("pieces-{count}"));
+        std::fs::create_dir_all(&out).unwrap();
+        on_ranks(count, |ranks| {
+            Run::on(scene(FieldFiles::PerRank), ranks)
+                .unwrap()
+                .run_to_end(&options(&out))
+                .unwrap();
+        });
+        for frame in &frames {
+            let reference = read_image(&whole.join("fields").join(frame)).unwrap();
+            let [_, nx1, _, ny1, ..] = reference.extent;
+            let (nx, ny) = (nx1 + 1, ny1 + 1);
+            let pvti = out.join("fields").join(frame.replace(".vti", ".pvti"));
+            let pieces = pvti_pieces(&std::fs::read_to_string(&pvti).unwrap());
+            assert_eq!(pieces.len(), count, "{count} ranks, {frame}: pieces");
+            let mut covered = vec![false; nx * ny];
+            for (k, (extent, source)) in pieces.iter().enumerate() {
+                let piece = read_image(&out.join("fields").join(source)).unwrap();
+                assert_eq!(&piece.extent, extent, "{source}: its extent is the .pvti's");
+                if k + 1 < count {
+                    assert_eq!(extent[1], pieces[k + 1].0[0], "{source} shares a column");
+                }
+                let width = extent[1] + 1 - extent[0];
+                assert_eq!(piece.arrays.len(), reference.arrays.len(), "{source}");
+                for ((info, bytes), (whole_info, whole_bytes)) in
+                    piece.arrays.iter().zip(&reference.arrays)
+                {
+                    assert_eq!(info, whole_info, "{source}");
+                    let size = bytes.len() / (width * ny);
+                    for y in 0..ny {
+                        for x in extent[0]..=extent[1] {
+                            let at = (y * width + x - extent[0]) * size;
+                            let whole_at = (y * nx + x) * size;
+                            assert!(
+                                bytes[at..at + size] == whole_bytes[whole_at..whole_at + size],
+                                "{count} ranks, {source}, {}: point ({x}, {y}) differs",
+                                info.name
+                            );
+                            covered[y * nx + x] = true;
+                        }
+                    }
+                }
+            }
+            assert!(
+                covered.iter().all(|&c| c),
+                "{count} ranks, {frame}: covered"
+            );
+        }
+        for name in ["trajectories.csv", "collisions.csv", "forces.csv"] {
+            let a = std::fs::read(whole.join(name)).unwrap();
+            assert!(
+                a == std::fs::read(out.join(name)).unwrap(),
+                "{count} ranks: {name}"
+            );
+        }
+        for entry in std::fs::read_dir(whole.join("fields")).unwrap() {
+            let name = entry.unwrap().file_name().into_string().unwrap();
+            let read = |dir: &std::path::Path| std::fs::read(dir.join("fields").join(&name));
+            if name.ends_with(".vtp") {
+                assert!(
+                    read(&whole).unwrap() == read(&out).unwrap(),
+                    "{count} ranks: {name}"
+                );
+            } else if name.ends_with(".pvd") {
+                let series = String::from_utf8(read(&out).unwrap()).unwrap();
+                let expected = String::from_utf8(read(&whole).unwrap()).unwrap();
+                assert_eq!(
+                    series.replace(".pvti", ".vti"),
+                    expected,
+                    "{count} ranks: {name}"
+                );
+            }
+        }
+    }
+    let _ = std::fs::remove_dir_all(&tmp);
+}
+
+/// Every rank learns the first failing rank's message (in rank order), or that none failed.
+#[test]
+fn every_rank_learns_the_first_failing_rank_and_its_message() {
+    let got = on_ranks(3, |ranks| {
+        let rank = ranks.rank();
+        let none = ranks.first_message(None);
+        let mine = (rank > 0).then(|| format!("rank {rank}'s disk is full"));
+        (none, ranks.first_message(mine))
+    });
+    for (none, first) in got {
+        assert_eq!(none, None);
+        assert_eq!(first, Some((1, "rank 1's disk is full".to_string())));
+    }
+    assert_eq!(
+        Ranks::one().first_message(Some("x".into())),
+        Some((0, "x".into()))
+    );
+}
+
+/// A rank that cannot write its piece of a frame (a folder stands where its file goes) stops
+/// every rank at that step, each with that rank's reason, and rank 0 keeps what was computed:
+/// the trajectories up to that step.
+#[test]
+fn a_piece_that_cannot_be_written_stops_every_rank_with_its_reason() {
+    use conduit_app::run::{Options, Run};
+    use conduit_app::scene::FieldFiles;
+    let out =
+        std::env::temp_dir().join(format!("conduit-ranks-piece-fault-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let mut scene = straddling_scene();
+    scene.run.duration = 0.025;
+    scene.run.field_interval = 0.0125;
+    scene.run.field_files = FieldFiles::PerRank;
+    // Rank 1's piece of the resolved model's frame at step 120.
+    std::fs::create_dir_all(out.join("fields/resolved_00000120_p1.vti")).unwrap();
+    let results = on_ranks(2, |ranks| {
+        let mut run = Run::on(scene.clone(), ranks).unwrap();
+        let options = Options {
+            out: Some(out.clone()),
+            checkpoint_every: None,
+            progress_bar: false,
+            progress: false,
+            keep_checkpoints: 0,
+            handle_signals: false,
+        };
+        let stopped = run.run_to_end(&options).map_err(|e| format!("{e:#}"));
+        (stopped, run.outcome().steps)
+    });
+    for (rank, (stopped, steps)) in results.into_iter().enumerate() {
+        let message = stopped.expect_err("the run stops");
+        assert_eq!(steps, 120, "rank {rank} stops at the frame's step");
+        // Rank 1 has its own error; the others name rank 1 before its message.
+        assert!(
+            message.contains("stopped at step 120")
+                && (rank == 1 || message.contains("rank 1: "))
+                && message.contains("resolved_00000120_p1.vti"),
+            "rank {rank}: {message}"
+        );
+    }
+    // Samples every 48 steps: the last before the stop is step 96.
+    let trajectories = std::fs::read_to_string(out.join("trajectories.csv")).unwrap();
+    let last_sample = trajectories
+        .lines()
+        .skip(1)
+        .filter_map(|l| l.split(',').nth(2)?.parse::<u64>().ok())
+        .max();
+    assert_eq!(last_sample, Some(96), "the samples up to the stop are kept");
+    let _ = std::fs::remove_dir_all(&out);
+}
+
 /// On several ranks Grad's surface rule (it reads two nodes from the surface, past a slab's
 /// one-cell halo) is refused, naming the key and what to use instead.
 #[test]
