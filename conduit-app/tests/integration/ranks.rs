@@ -579,8 +579,14 @@ fn a_piece_that_cannot_be_written_stops_every_rank_with_its_reason() {
     scene.run.duration = 0.025;
     scene.run.field_interval = 0.0125;
     scene.run.field_files = FieldFiles::PerRank;
-    // Rank 1's piece of the resolved model's frame at step 120.
-    std::fs::create_dir_all(out.join("fields/resolved_00000120_p1.vti")).unwrap();
+    let derived = Run::new(scene.clone()).unwrap().derived().clone();
+    // The second frame; the last trajectory sample at or before it.
+    let frame = derived.field_every;
+    let last_sample = frame / derived.trajectory_every * derived.trajectory_every;
+    assert!(frame > 0 && frame < derived.steps && last_sample > 0);
+    // Rank 1's piece of the resolved model's second frame cannot be written.
+    let piece = format!("resolved_{frame:08}_p1.vti");
+    std::fs::create_dir_all(out.join("fields").join(&piece)).unwrap();
     let results = on_ranks(2, |ranks| {
         let mut run = Run::on(scene.clone(), ranks).unwrap();
         let options = Options {
@@ -596,23 +602,26 @@ fn a_piece_that_cannot_be_written_stops_every_rank_with_its_reason() {
     });
     for (rank, (stopped, steps)) in results.into_iter().enumerate() {
         let message = stopped.expect_err("the run stops");
-        assert_eq!(steps, 120, "rank {rank} stops at the frame's step");
+        assert_eq!(steps, frame, "rank {rank} stops at the frame's step");
         // Rank 1 has its own error; the others name rank 1 before its message.
         assert!(
-            message.contains("stopped at step 120")
+            message.contains(&format!("stopped at step {frame}"))
                 && (rank == 1 || message.contains("rank 1: "))
-                && message.contains("resolved_00000120_p1.vti"),
+                && message.contains(&piece),
             "rank {rank}: {message}"
         );
     }
-    // Samples every 48 steps: the last before the stop is step 96.
     let trajectories = std::fs::read_to_string(out.join("trajectories.csv")).unwrap();
-    let last_sample = trajectories
+    let written = trajectories
         .lines()
         .skip(1)
         .filter_map(|l| l.split(',').nth(2)?.parse::<u64>().ok())
         .max();
-    assert_eq!(last_sample, Some(96), "the samples up to the stop are kept");
+    assert_eq!(
+        written,
+        Some(last_sample),
+        "the samples up to the stop are kept"
+    );
     let _ = std::fs::remove_dir_all(&out);
 }
 
