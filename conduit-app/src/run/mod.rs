@@ -810,6 +810,14 @@ impl Run {
         for (m, model) in self.models.iter().enumerate() {
             let disks = model.particles.as_ref().map_or(&[][..], |p| p.disks());
             let name = &self.outcome.models[m];
+            let frame = output::Frame {
+                resolved: model.resolved,
+                step: self.outcome.steps,
+                fluid: model.fluid.as_ref(),
+                disks,
+                scene: &self.scene,
+                derived: &self.derived,
+            };
             let names: Vec<String> = if per_rank {
                 let (nx, ny) = model.fluid.size();
                 // The pieces are the ranks' slabs of whole columns, as the fluid is cut.
@@ -817,35 +825,14 @@ impl Run {
                     lbm_mpi::Blocks::along(lbm_core::Grid::new_2d(nx, ny)?, 0, self.ranks.count())
                         .context("the fields are cut into one piece of columns per rank")?;
                 let starts: Vec<usize> = (0..slabs.ranks()).map(|r| slabs.offset(r)[0]).collect();
-                let written = output::write_frame_piece(
-                    &dir,
-                    name,
-                    model.resolved,
-                    self.outcome.steps,
-                    model.fluid.as_ref(),
-                    disks,
-                    &self.scene,
-                    &self.derived,
-                    &starts,
-                    self.ranks.rank(),
-                )?;
+                let written = frame.write_piece(&dir, name, &starts, self.ranks.rank())?;
                 // Every piece is listed (rank 0 knows their names): a run's files, for copying.
                 [written.parallel, written.disks]
                     .into_iter()
                     .chain(written.pieces)
                     .collect()
             } else {
-                output::write_frame(
-                    &dir,
-                    name,
-                    model.resolved,
-                    self.outcome.steps,
-                    model.fluid.as_ref(),
-                    disks,
-                    &self.scene,
-                    &self.derived,
-                )?
-                .into()
+                frame.write_whole(&dir, name)?.into()
             };
             if root {
                 for name in names {

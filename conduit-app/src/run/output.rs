@@ -312,39 +312,24 @@ fn covering_disk(disks: &[Disk], x: usize, y: usize) -> Option<usize> {
         .map(|(k, _)| k)
 }
 
-/// Writes one frame of a model's fields and disks into `dir`: `<model>_<step>.vti` (image data,
-/// points at the cell centres: `density` kg/m^3, `pressure` Pa relative to the reference density,
-/// `velocity` m/s, `vorticity` 1/s, `solid`: 0 in fluid, disk id + 1 inside a disk) and
-/// `<model>_disks_<step>.vtp` (each disk a polygon with its `id`, `radius` m, `centre` m,
-/// `velocity` m/s and `angular_velocity` rad/s). In the resolved model the cells inside a disk
-/// carry its rigid-body velocity (also at step 0, before the coupling first covers them); the
-/// explicit model's fluid does not see its disks, so its cells keep their fluid velocity and
-/// `solid` only marks the disk outlines. Returns the two file names.
-pub fn write_frame(
-    dir: &Path,
-    model: &str,
-    resolved: bool,
-    step: u64,
-    fluid: &dyn FluidSide,
-    disks: &[Disk],
-    scene: &Scene,
-    derived: &Derived,
-) -> Result<[String; 2]> {
-    let field = format!("{model}_{step:08}.vti");
-    let frame = Frame {
-        resolved,
-        step,
-        fluid,
-        disks,
-        scene,
-        derived,
-    };
-    frame.write_fields(&dir.join(&field), 0..=fluid.size().0 - 1)?;
-    Ok([field, frame.write_disks(dir, model)?])
+/// What one frame of a model's fields and disks is computed from.
+pub struct Frame<'a> {
+    /// Whether the model's disks are resolved (their cells then carry the rigid-body motion).
+    pub resolved: bool,
+    /// The step of the frame.
+    pub step: u64,
+    /// The model's fluid (on several ranks, synced: the whole field).
+    pub fluid: &'a dyn FluidSide,
+    /// The model's disks.
+    pub disks: &'a [Disk],
+    /// The scene (the reference density).
+    pub scene: &'a Scene,
+    /// The lattice's units.
+    pub derived: &'a Derived,
 }
 
 /// The files of one frame of a model whose fields each rank writes a piece of (VTK's parallel
-/// image): the `.pvti` and the disks' `.vtp`, which the first rank writes, and this rank's piece.
+/// image): the `.pvti` and the disks' `.vtp`, which the first rank writes, and the pieces.
 pub struct PieceNames {
     /// `<model>_<step>.pvti`, naming every rank's piece.
     pub parallel: String,
@@ -366,67 +351,60 @@ fn piece_columns(
     column_starts[rank]..=end
 }
 
-/// Writes rank `rank`'s piece of a frame of a model's fields (the columns `piece_columns`
-/// gives it, the same values as the whole frame's there), and on the first rank the `.pvti`
-/// naming every rank's piece and the disks' `.vtp`. `column_starts`: each rank's first column.
-pub fn write_frame_piece(
-    dir: &Path,
-    model: &str,
-    resolved: bool,
-    step: u64,
-    fluid: &dyn FluidSide,
-    disks: &[Disk],
-    scene: &Scene,
-    derived: &Derived,
-    column_starts: &[usize],
-    rank: usize,
-) -> Result<PieceNames> {
-    let (nx, ny) = fluid.size();
-    let piece_name = |r: usize| format!("{model}_{step:08}_p{r}.vti");
-    let frame = Frame {
-        resolved,
-        step,
-        fluid,
-        disks,
-        scene,
-        derived,
-    };
-    let pieces: Vec<String> = (0..column_starts.len()).map(piece_name).collect();
-    let arrays = frame.write_fields(
-        &dir.join(&pieces[rank]),
-        piece_columns(nx, column_starts, rank),
-    )?;
-    let parallel = format!("{model}_{step:08}.pvti");
-    let disks = format!("{model}_disks_{step:08}.vtp");
-    if rank == 0 {
-        let images: Vec<_> = (0..column_starts.len())
-            .map(|r| {
-                let columns = piece_columns(nx, column_starts, r);
-                (frame.image(columns, ny), pieces[r].clone())
-            })
-            .collect();
-        let whole = frame.image(0..=nx - 1, ny);
-        crate::vtk::write_parallel_image(&dir.join(&parallel), &whole, &arrays, &images)?;
-        frame.write_disks(dir, model)?;
-    }
-    Ok(PieceNames {
-        parallel,
-        disks,
-        pieces,
-    })
-}
-
-/// What one frame of a model's fields and disks is computed from.
-struct Frame<'a> {
-    resolved: bool,
-    step: u64,
-    fluid: &'a dyn FluidSide,
-    disks: &'a [Disk],
-    scene: &'a Scene,
-    derived: &'a Derived,
-}
-
 impl Frame<'_> {
+    /// Writes the frame of model `model` into `dir`: `<model>_<step>.vti` (image data, points
+    /// at the cell centres: `density` kg/m^3, `pressure` Pa relative to the reference density,
+    /// `velocity` m/s, `vorticity` 1/s, `solid`: 0 in fluid, disk id + 1 inside a disk) and
+    /// `<model>_disks_<step>.vtp` (each disk a polygon with its `id`, `radius` m, `centre` m,
+    /// `velocity` m/s and `angular_velocity` rad/s). In the resolved model the cells inside a
+    /// disk carry its rigid-body velocity (also at step 0, before the coupling first covers
+    /// them); the explicit model's fluid does not see its disks, so its cells keep their fluid
+    /// velocity and `solid` only marks the disk outlines. Returns the two file names.
+    pub fn write_whole(&self, dir: &Path, model: &str) -> Result<[String; 2]> {
+        let field = format!("{model}_{:08}.vti", self.step);
+        self.write_fields(&dir.join(&field), 0..=self.fluid.size().0 - 1)?;
+        Ok([field, self.write_disks(dir, model)?])
+    }
+
+    /// Writes rank `rank`'s piece of the frame's fields (the columns `piece_columns` gives it,
+    /// the same values as the whole frame's there), and on the first rank the `.pvti` naming
+    /// every rank's piece and the disks' `.vtp`. `column_starts`: each rank's first column.
+    pub fn write_piece(
+        &self,
+        dir: &Path,
+        model: &str,
+        column_starts: &[usize],
+        rank: usize,
+    ) -> Result<PieceNames> {
+        let (nx, ny) = self.fluid.size();
+        let step = self.step;
+        let pieces: Vec<String> = (0..column_starts.len())
+            .map(|r| format!("{model}_{step:08}_p{r}.vti"))
+            .collect();
+        let arrays = self.write_fields(
+            &dir.join(&pieces[rank]),
+            piece_columns(nx, column_starts, rank),
+        )?;
+        let parallel = format!("{model}_{step:08}.pvti");
+        let disks = format!("{model}_disks_{step:08}.vtp");
+        if rank == 0 {
+            let images: Vec<_> = (0..column_starts.len())
+                .map(|r| {
+                    let columns = piece_columns(nx, column_starts, r);
+                    (self.image(columns, ny), pieces[r].clone())
+                })
+                .collect();
+            let whole = self.image(0..=nx - 1, ny);
+            crate::vtk::write_parallel_image(&dir.join(&parallel), &whole, &arrays, &images)?;
+            self.write_disks(dir, model)?;
+        }
+        Ok(PieceNames {
+            parallel,
+            disks,
+            pieces,
+        })
+    }
+
     /// The image of the point columns `columns` (every row).
     fn image(&self, columns: std::ops::RangeInclusive<usize>, ny: usize) -> crate::vtk::Image {
         let dx = self.derived.dx;
