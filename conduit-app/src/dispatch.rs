@@ -342,23 +342,50 @@ pub fn with_operator<L: Lattice, T: Real, J: OperatorJob<L, T>>(
     spec: OperatorSpec,
     job: J,
 ) -> Result<J::Output> {
+    // KBC and the product-form equilibrium exist on some lattices only; their constructors
+    // refuse the others. The runs are behind branches on the lattice's constants as well, so
+    // that the job is not compiled for lattices that refuse them (a branch on a constant is
+    // dropped before code generation): 24 kernels fewer, dead code that cost build time.
     match spec.operator {
         OperatorArg::Bgk => job.run(Bgk::<T>::new(spec.tau)?),
         OperatorArg::Trt => job.run(Trt::<T>::with_magic(spec.tau, spec.magic)?),
-        OperatorArg::Kbc => job.run(Kbc::<T>::new::<L>(spec.tau)?),
+        OperatorArg::Kbc => {
+            let kbc = Kbc::<T>::new::<L>(spec.tau)?;
+            if const { L::D == 2 && L::Q == 9 } {
+                job.run(kbc)
+            } else {
+                not_built::<L, _>("kbc")
+            }
+        }
         OperatorArg::Entropic => match spec.equilibrium {
             EquilibriumArg::Polynomial => job.run(
                 Entropic::<T, Polynomial>::with_equilibrium::<L>(spec.tau)?
                     .with_threshold(spec.threshold)?
                     .with_entropy_limit(spec.entropy_limit)?,
             ),
-            EquilibriumArg::Product => job.run(
-                Entropic::<T, ProductForm>::with_equilibrium::<L>(spec.tau)?
+            EquilibriumArg::Product => {
+                let entropic = Entropic::<T, ProductForm>::with_equilibrium::<L>(spec.tau)?
                     .with_threshold(spec.threshold)?
-                    .with_entropy_limit(spec.entropy_limit)?,
-            ),
+                    .with_entropy_limit(spec.entropy_limit)?;
+                // Product-form lattices are tensor products of D1Q3 (D2Q9, D3Q27).
+                if const { L::Q == 3usize.pow(L::D as u32) } {
+                    job.run(entropic)
+                } else {
+                    not_built::<L, _>("the product-form equilibrium")
+                }
+            }
         },
     }
+}
+
+/// The refusal of an operator on a lattice whose constructor accepted it but for which this
+/// program compiles no run (unreachable while the constructors refuse what the branches leave
+/// out; an error, not a panic, should the two ever disagree).
+fn not_built<L: Lattice, R>(what: &str) -> Result<R> {
+    anyhow::bail!(
+        "{what} on {}: this program is built without it on this lattice",
+        L::NAME
+    )
 }
 
 /// Lower-case name of a lattice choice.

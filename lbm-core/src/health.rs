@@ -2,6 +2,7 @@
 
 use rayon::prelude::*;
 
+use crate::flags::CellFlags;
 use crate::lane::Lane;
 use crate::lattice::Lattice;
 use crate::moments::density_momentum;
@@ -86,6 +87,19 @@ pub fn check<L: Lattice, T: Real, S: Stored<T>>(
     mach_limit: f64,
 ) -> Result<HealthReport, HealthError> {
     check_where(f, step, mach_limit, |_, _, _| true)
+}
+
+/// Like [`check`], over the fluid cells of `flags` (solid cells hold boundary ghosts).
+///
+/// One scan per lattice, precision and storage, whatever holds the populations: callers that
+/// pass their own closure to [`check_where`] compile the SIMD scan again for each closure type.
+pub fn check_fluid<L: Lattice, T: Real, S: Stored<T>>(
+    f: &Populations<L, T, S>,
+    step: u64,
+    mach_limit: f64,
+    flags: &CellFlags,
+) -> Result<HealthReport, HealthError> {
+    check_where(f, step, mach_limit, |x, y, z| flags.is_fluid(x, y, z))
 }
 
 /// Like [`check`], over the cells where `include(x, y, z)` holds.

@@ -244,8 +244,6 @@ where
         mach_limit: f64,
         flags: &CellFlags,
     ) -> Result<HealthReport, HealthError> {
-        health::check_where(&self.f, self.time, mach_limit, |x, y, z| {
-            flags.is_fluid(x, y, z)
-        })
+        health::check_fluid(&self.f, self.time, mach_limit, flags)
     }
 }

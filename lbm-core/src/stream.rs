@@ -175,18 +175,7 @@ pub fn stream_collide_in_place<L, T, S, C, F>(
             stride,
             prefetch,
         };
-        match kernel {
-            Kernel::Scalar => {
-                line.run::<L, T, S, T, C, F>((), rows, 0, collision, force);
-            }
-            Kernel::Simd => simd_or_scalar!(
-                level,
-                simd => line.run_simd::<_, L, C, F, T, S>(simd, rows, collision, force),
-                {
-                    line.run::<L, T, S, T, C, F>((), rows, 0, collision, force);
-                }
-            ),
-        }
+        LineKernels::<L, T>::in_place_line(collision, &line, rows, force, kernel, level);
     };
     match layout {
         Layout::Pushed => {
@@ -269,19 +258,86 @@ pub fn stream_collide<L, T, S, C, F>(
                 interior_start,
                 prefetch,
             };
-            match kernel {
-                Kernel::Scalar => {
-                    line.run::<L, T, T, C, F>((), out, 0, collision, force);
-                }
-                Kernel::Simd => simd_or_scalar!(
-                    level,
-                    simd => line.run_simd::<_, L, T, C, F>(simd, out, collision, force),
-                    {
-                        line.run::<L, T, T, C, F>((), out, 0, collision, force);
-                    }
-                ),
-            }
+            LineKernels::<L, T>::pull_line(collision, &line, out, force, kernel, level);
         });
+}
+
+/// The line kernels of one collision operator: scalar, and SIMD for each instruction set.
+///
+/// Implemented once for every operator; its methods are never inlined, so that each
+/// (lattice, precision, storage, operator, force) kernel is compiled once, however many places
+/// step it (both steps of the in-place scheme call one function), and, because rustc places the
+/// methods of an impl with the code of its `Self` type, in the code-generation unit of the
+/// operator's own module: the kernels of different operators are optimised in parallel instead
+/// of in one unit (docs/performance.md, "What the build compiles").
+trait LineKernels<L: Lattice, T: Real>: Collision<L, T> + Sized {
+    /// One line of the pull from `line`'s source into `out`.
+    fn pull_line<S: Stored<T>, F: BodyForce<T>>(
+        &self,
+        line: &Line<'_, S>,
+        out: &mut [S],
+        force: &F,
+        kernel: Kernel,
+        level: fearless_simd::Level,
+    );
+
+    /// One line of an in-place step on `rows`.
+    fn in_place_line<S: Stored<T>, F: BodyForce<T>>(
+        &self,
+        line: &InPlaceLine<'_>,
+        rows: &mut [&mut [S]; MAX_Q],
+        force: &F,
+        kernel: Kernel,
+        level: fearless_simd::Level,
+    );
+}
+
+impl<L: Lattice, T: Real, C: Collision<L, T>> LineKernels<L, T> for C {
+    #[inline(never)]
+    fn pull_line<S: Stored<T>, F: BodyForce<T>>(
+        &self,
+        line: &Line<'_, S>,
+        out: &mut [S],
+        force: &F,
+        kernel: Kernel,
+        level: fearless_simd::Level,
+    ) {
+        match kernel {
+            Kernel::Scalar => {
+                line.run::<L, T, T, C, F>((), out, 0, self, force);
+            }
+            Kernel::Simd => simd_or_scalar!(
+                level,
+                simd => line.run_simd::<_, L, T, C, F>(simd, out, self, force),
+                {
+                    line.run::<L, T, T, C, F>((), out, 0, self, force);
+                }
+            ),
+        }
+    }
+
+    #[inline(never)]
+    fn in_place_line<S: Stored<T>, F: BodyForce<T>>(
+        &self,
+        line: &InPlaceLine<'_>,
+        rows: &mut [&mut [S]; MAX_Q],
+        force: &F,
+        kernel: Kernel,
+        level: fearless_simd::Level,
+    ) {
+        match kernel {
+            Kernel::Scalar => {
+                line.run::<L, T, S, T, C, F>((), rows, 0, self, force);
+            }
+            Kernel::Simd => simd_or_scalar!(
+                level,
+                simd => line.run_simd::<_, L, C, F, T, S>(simd, rows, self, force),
+                {
+                    line.run::<L, T, S, T, C, F>((), rows, 0, self, force);
+                }
+            ),
+        }
+    }
 }
 
 /// One line of the pull: the source buffer and where the line sits.

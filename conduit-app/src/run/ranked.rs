@@ -159,10 +159,7 @@ where
             Some(c) => {
                 let mut flags = CellFlags::new(*self.whole().grid());
                 c.mark_flags(&mut flags);
-                lbm_core::health::check_where(self.whole(), time, mach_limit, |x, y, z| {
-                    flags.is_fluid(x, y, z)
-                })
-                .map(|_| ())
+                lbm_core::health::check_fluid(self.whole(), time, mach_limit, &flags).map(|_| ())
             }
             None => lbm_core::health::check(self.whole(), time, mach_limit).map(|_| ()),
         }
