@@ -344,8 +344,10 @@ pub fn with_operator<L: Lattice, T: Real, J: OperatorJob<L, T>>(
 ) -> Result<J::Output> {
     // KBC and the product-form equilibrium exist on some lattices only; their constructors
     // refuse the others. The runs are behind branches on the lattice's constants as well, so
-    // that the job is not compiled for lattices that refuse them (a branch on a constant is
-    // dropped before code generation): 24 kernels fewer, dead code that cost build time.
+    // that the job is not compiled for lattices that refuse them (rustc does not collect the
+    // code of a branch whose constant condition is false): 12 of the 70 kernel combinations
+    // the command line reached, each two streaming schemes x three code paths, that were
+    // optimised and then dropped by the linker (docs/performance.md, "What the build compiles").
     match spec.operator {
         OperatorArg::Bgk => job.run(Bgk::<T>::new(spec.tau)?),
         OperatorArg::Trt => job.run(Trt::<T>::with_magic(spec.tau, spec.magic)?),

@@ -262,14 +262,18 @@ pub fn stream_collide<L, T, S, C, F>(
         });
 }
 
-/// The line kernels of one collision operator: scalar, and SIMD for each instruction set.
+/// The line kernels of one collision operator: SIMD blocks for each instruction set, and the
+/// cells left over (the row's tail, or the whole row on the scalar path) one at a time.
 ///
 /// Implemented once for every operator; its methods are never inlined, so that each
 /// (lattice, precision, storage, operator, force) kernel is compiled once, however many places
 /// step it (both steps of the in-place scheme call one function), and, because rustc places the
 /// methods of an impl with the code of its `Self` type, in the code-generation unit of the
 /// operator's own module: the kernels of different operators are optimised in parallel instead
-/// of in one unit (docs/performance.md, "What the build compiles").
+/// of in one unit. The cells a SIMD row leaves over are updated by the one scalar kernel, called
+/// from each instruction set's code rather than compiled into it again: the same arithmetic
+/// (`mul_add` rounds once on every path), two copies of the collision fewer per kernel
+/// (docs/performance.md, "What the build compiles").
 trait LineKernels<L: Lattice, T: Real>: Collision<L, T> + Sized {
     /// One line of the pull from `line`'s source into `out`.
     fn pull_line<S: Stored<T>, F: BodyForce<T>>(
@@ -281,6 +285,15 @@ trait LineKernels<L: Lattice, T: Real>: Collision<L, T> + Sized {
         level: fearless_simd::Level,
     );
 
+    /// Cells `k0..` of one line of the pull, one at a time.
+    fn pull_cells<S: Stored<T>, F: BodyForce<T>>(
+        &self,
+        line: &Line<'_, S>,
+        out: &mut [S],
+        k0: usize,
+        force: &F,
+    );
+
     /// One line of an in-place step on `rows`.
     fn in_place_line<S: Stored<T>, F: BodyForce<T>>(
         &self,
@@ -289,6 +302,15 @@ trait LineKernels<L: Lattice, T: Real>: Collision<L, T> + Sized {
         force: &F,
         kernel: Kernel,
         level: fearless_simd::Level,
+    );
+
+    /// Cells `k0..` of one line of an in-place step, one at a time.
+    fn in_place_cells<S: Stored<T>, F: BodyForce<T>>(
+        &self,
+        line: &InPlaceLine<'_>,
+        rows: &mut [&mut [S]; MAX_Q],
+        k0: usize,
+        force: &F,
     );
 }
 
@@ -302,18 +324,28 @@ impl<L: Lattice, T: Real, C: Collision<L, T>> LineKernels<L, T> for C {
         kernel: Kernel,
         level: fearless_simd::Level,
     ) {
-        match kernel {
-            Kernel::Scalar => {
-                line.run::<L, T, T, C, F>((), out, 0, self, force);
-            }
+        let next = match kernel {
+            Kernel::Scalar => 0,
             Kernel::Simd => simd_or_scalar!(
                 level,
                 simd => line.run_simd::<_, L, T, C, F>(simd, out, self, force),
-                {
-                    line.run::<L, T, T, C, F>((), out, 0, self, force);
-                }
+                0
             ),
+        };
+        if next < line.grid.nx() {
+            LineKernels::<L, T>::pull_cells(self, line, out, next, force);
         }
+    }
+
+    #[inline(never)]
+    fn pull_cells<S: Stored<T>, F: BodyForce<T>>(
+        &self,
+        line: &Line<'_, S>,
+        out: &mut [S],
+        k0: usize,
+        force: &F,
+    ) {
+        line.run::<L, T, T, C, F>((), out, k0, self, force);
     }
 
     #[inline(never)]
@@ -325,18 +357,28 @@ impl<L: Lattice, T: Real, C: Collision<L, T>> LineKernels<L, T> for C {
         kernel: Kernel,
         level: fearless_simd::Level,
     ) {
-        match kernel {
-            Kernel::Scalar => {
-                line.run::<L, T, S, T, C, F>((), rows, 0, self, force);
-            }
+        let next = match kernel {
+            Kernel::Scalar => 0,
             Kernel::Simd => simd_or_scalar!(
                 level,
                 simd => line.run_simd::<_, L, C, F, T, S>(simd, rows, self, force),
-                {
-                    line.run::<L, T, S, T, C, F>((), rows, 0, self, force);
-                }
+                0
             ),
+        };
+        if next < line.grid.nx() {
+            LineKernels::<L, T>::in_place_cells(self, line, rows, next, force);
         }
+    }
+
+    #[inline(never)]
+    fn in_place_cells<S: Stored<T>, F: BodyForce<T>>(
+        &self,
+        line: &InPlaceLine<'_>,
+        rows: &mut [&mut [S]; MAX_Q],
+        k0: usize,
+        force: &F,
+    ) {
+        line.run::<L, T, S, T, C, F>((), rows, k0, self, force);
     }
 }
 
@@ -353,7 +395,7 @@ struct Line<'a, S> {
 
 impl<S> Line<'_, S> {
     #[inline(always)]
-    fn run_simd<X, L, T, C, F>(&self, simd: X, out: &mut [S], collision: &C, force: &F)
+    fn run_simd<X, L, T, C, F>(&self, simd: X, out: &mut [S], collision: &C, force: &F) -> usize
     where
         X: fearless_simd::Simd,
         L: Lattice,
@@ -362,8 +404,7 @@ impl<S> Line<'_, S> {
         C: Collision<L, T>,
         F: BodyForce<T>,
     {
-        let next = self.run::<L, T, T::Simd<X>, C, F>(simd, out, 0, collision, force);
-        self.run::<L, T, T, C, F>((), out, next, collision, force);
+        self.run::<L, T, T::Simd<X>, C, F>(simd, out, 0, collision, force)
     }
 
     /// Updates cells `k0..` of the line in blocks of `V::LANES`; returns the first cell not done.
@@ -459,7 +500,8 @@ impl InPlaceLine<'_> {
         rows: &mut [&mut [S]; MAX_Q],
         collision: &C,
         force: &F,
-    ) where
+    ) -> usize
+    where
         X: fearless_simd::Simd,
         T: Real,
         S: Stored<T>,
@@ -467,8 +509,7 @@ impl InPlaceLine<'_> {
         C: Collision<L, T>,
         F: BodyForce<T>,
     {
-        let next = self.run::<L, T, S, T::Simd<X>, C, F>(simd, rows, 0, collision, force);
-        self.run::<L, T, S, T, C, F>((), rows, next, collision, force);
+        self.run::<L, T, S, T::Simd<X>, C, F>(simd, rows, 0, collision, force)
     }
 
     /// Updates cells `k0..` of the line in blocks of `V::LANES`; returns the first cell not done.
