@@ -10,6 +10,7 @@ use lbm_core::{CellFlags, Collision, D2Q9, Grid, HaloRule, HealthError, Populati
 use lbm_entropic::EntropicStats;
 use lbm_particles::{Columns, Disk, DiskCoupling, FlowField};
 
+use super::patches::Patches;
 use crate::dispatch::OperatorStats;
 use crate::scene::{InletRule, OutletRule};
 
@@ -218,7 +219,7 @@ pub trait FluidSide: Send {
     /// The fluid velocity around `disks`, gathered from the ranks that hold it, for the explicit
     /// model (every rank calls this at the same step); `None` on one rank, where the whole
     /// field is at hand ([`Sampled`]).
-    fn flow_near(&mut self, _disks: &[Disk]) -> Option<super::ranked::Patches> {
+    fn flow_near(&mut self, _disks: &[Disk]) -> Option<Patches> {
         None
     }
 }

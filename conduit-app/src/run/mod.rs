@@ -11,10 +11,14 @@ pub mod checkpoint;
 pub mod command;
 pub mod fluid;
 pub mod folder;
+mod frames;
+mod monitor;
 pub mod output;
 pub mod particles;
+pub mod patches;
 pub mod plot;
 pub mod ranked;
+mod records;
 pub mod signals;
 pub mod summary;
 
@@ -32,91 +36,10 @@ use crate::scene::{Derived, FieldFiles, Scene, SceneHold};
 pub use build::{WALL_NAMES, walls};
 use fluid::{FluidSide, Sampled};
 use particles::{Hydro, ParticleSide};
+pub use records::{Contact, ModelValidity, Sample, SampleTerms};
 
 /// Mach number at which the health monitor stops a run.
 pub const HEALTH_MACH_LIMIT: f64 = lbm_core::health::DEFAULT_MACH_LIMIT;
-
-/// One trajectory sample (SI units).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct Sample {
-    /// Model index into [`Outcome::models`].
-    pub model: usize,
-    /// Disk index.
-    pub particle: usize,
-    /// Time step.
-    pub step: u64,
-    /// Time (s).
-    pub time: f64,
-    /// Centre (m).
-    pub position: [f64; 2],
-    /// Velocity (m/s).
-    pub velocity: [f64; 2],
-    /// Angular velocity (rad/s).
-    pub omega: f64,
-    /// Hydrodynamic force of the last step (N per m of depth).
-    #[serde(default)]
-    pub force: [f64; 2],
-    /// Hydrodynamic torque of the last step about the centre (N m per m of depth).
-    #[serde(default)]
-    pub torque: f64,
-    /// The explicit model's force terms (N per m of depth); none for the resolved model.
-    #[serde(default)]
-    pub terms: Option<SampleTerms>,
-    /// Gravity with buoyancy, (m - m_f) g (N per m of depth).
-    #[serde(default)]
-    pub buoyant_weight: [f64; 2],
-}
-
-/// The explicit model's force terms in one sample (N per m of depth).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct SampleTerms {
-    /// Drag.
-    pub drag: [f64; 2],
-    /// Lift.
-    pub lift: [f64; 2],
-    /// Fluid-acceleration part of the added mass.
-    pub added_mass: [f64; 2],
-}
-
-/// How far one model went from the range it is valid in, over the run (SI units).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct ModelValidity {
-    /// Largest |rho / rho0 - 1| over the fluid cells at the health checks.
-    pub max_density_deviation: f64,
-    /// Largest local Mach number |u| / c_s over the fluid cells at the health checks.
-    pub max_mach: f64,
-    /// Largest disk speed at the health checks (m/s).
-    pub max_particle_speed_m_s: f64,
-    /// Largest streamwise disk speed at the health checks (m/s).
-    pub max_particle_streamwise_speed_m_s: f64,
-    /// Largest fluid speed at the health checks (m/s).
-    pub max_fluid_speed_m_s: f64,
-    /// Largest |rho / rho0 - 1| in the cells of gaps under `particles.lubrication_cutoff_cells`
-    /// between a disk and a wall or another disk (resolved model): reported, not held to the
-    /// limit, as the grid does not resolve those gaps.
-    #[serde(default)]
-    pub max_gap_density_deviation: f64,
-}
-
-/// The start of a contact between two disks or a disk and a wall (SI units): a row of
-/// `collisions.csv`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Contact {
-    /// Model index.
-    pub model: usize,
-    /// Time (s).
-    pub time: f64,
-    /// `"particle-particle"` or `"particle-wall"`.
-    pub kind: String,
-    /// First disk.
-    pub particle: usize,
-    /// The other disk's index, or the wall's name.
-    pub other: String,
-    /// Contact point (m): between the centres, or the disk's point on the wall.
-    pub point: [f64; 2],
-    /// Normal impulse (N s per m of depth).
-    pub normal_impulse: f64,
-}
 
 /// Phase times (s), summed over the models.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -203,57 +126,6 @@ pub struct Run {
     base: Phases,
     /// The ranks the fluids are cut across (one: not cut); only the first writes.
     ranks: crate::ranks::Ranks,
-}
-
-/// Where a failing cell lies next to a disk (within two radii of its surface): which disk, how
-/// far, and that the disk's near field is then the place to look.
-fn near_disk(disks: &[Disk], cell: [usize; 3], dx: f64) -> Option<String> {
-    let centre = [cell[0] as f64 + 0.5, cell[1] as f64 + 0.5];
-    let (k, gap, disk) = disks
-        .iter()
-        .enumerate()
-        .map(|(k, d)| {
-            (
-                k,
-                (centre[0] - d.center[0]).hypot(centre[1] - d.center[1]) - d.radius,
-                d,
-            )
-        })
-        .min_by(|a, b| a.1.total_cmp(&b.1))?;
-    (gap <= 2.0 * disk.radius).then(|| {
-        format!(
-            "; the cell is {gap:.1} cells from the surface of disk {k} (centre at x = {:.4} m, y = {:.4} m, {:.1} cells in radius): the disk's near field went unhealthy first",
-            disk.center[0] * dx,
-            disk.center[1] * dx,
-            disk.radius
-        )
-    })
-}
-
-/// What to change after a health failure, given the operator and whether the failing cell lies
-/// next to a disk of the resolved model with an entropic operator (`disk_limit`).
-fn health_advice(operator: OperatorArg, disk_limit: bool, derived: &Derived) -> String {
-    match operator {
-        OperatorArg::Entropic | OperatorArg::Kbc if disk_limit => format!(
-            "; this scene already uses an entropic operator and the resolved disk coupling is the weak point: a disk that lands or closes a gap squeezes the fluid by a pressure the lattice holds as a density change (docs/validity.md), so a lower lattice.lattice_velocity (now {:.3}; half of it takes twice the steps) may help, raising lattice.cells_across (now {}) may not help; particles.force_models = [\"explicit\"] avoids the resolved coupling",
-            derived.mach / 3f64.sqrt(),
-            derived.ny
-        ),
-        OperatorArg::Entropic | OperatorArg::Kbc => format!(
-            "; this scene already uses an entropic operator: raise lattice.cells_across (now {}) so that tau - 1/2 = {:.1e} grows with the resolution, or try lattice.operator = \"{}\"",
-            derived.ny,
-            derived.tau - 0.5,
-            if operator == OperatorArg::Kbc {
-                "entropic"
-            } else {
-                "kbc"
-            }
-        ),
-        _ => format!(
-            "; set lattice.operator = \"kbc\" or \"entropic\" (the entropic family), or use a finer grid (raise lattice.cells_across, now {})",
-            derived.ny
-        ),
-    }
 }
 
 impl Run {
@@ -401,168 +273,6 @@ impl Run {
             model.contacts = now;
         }
         self.outcome.steps += 1;
-    }
-
-    /// After a step: the trajectory sample and the health check due at it (a failure goes into
-    /// the outcome).
-    fn monitor(&mut self) {
-        let (step, total) = (self.outcome.steps, self.derived.steps);
-        if step.is_multiple_of(self.derived.trajectory_every) || step == total {
-            self.record_samples();
-        }
-        if step.is_multiple_of(self.derived.health_every) || step == total {
-            if let Some(f) = self.particle_failure() {
-                self.outcome.failure = Some(f);
-                return;
-            }
-            for (m, model) in self.models.iter_mut().enumerate() {
-                if let Err(e) = model.fluid.health(HEALTH_MACH_LIMIT) {
-                    let near = model
-                        .particles
-                        .as_ref()
-                        .and_then(|p| near_disk(p.disks(), e.cell, self.derived.dx));
-                    let operator = self.scene.lattice.operator;
-                    // Next to a resolved disk, with an entropic operator already, the
-                    // generic remedies (a finer grid among them) do not apply; the advice
-                    // says what does.
-                    let disk_limit = model.resolved
-                        && near.is_some()
-                        && matches!(operator, OperatorArg::Entropic | OperatorArg::Kbc);
-                    let advice = health_advice(operator, disk_limit, &self.derived);
-                    let finding = e.finding();
-                    let near = near.unwrap_or_default();
-                    self.outcome.failure = Some(format!(
-                        "model {}: {finding} (time {:.4} s){near}{advice}",
-                        self.outcome.models[m],
-                        step as f64 * self.derived.dt
-                    ));
-                    return;
-                }
-            }
-            if let Some(f) = self.validity_failure() {
-                self.outcome.failure = Some(f);
-            }
-        }
-    }
-
-    /// Updates each model's validity figures and returns the first limit of `[validity]` a
-    /// model is past, with where and when.
-    fn validity_failure(&mut self) -> Option<String> {
-        let (dx, dt) = (self.derived.dx, self.derived.dt);
-        let limits = self.scene.validity.clone();
-        let cs = 1.0 / 3f64.sqrt();
-        let time = self.outcome.steps as f64 * dt;
-        let speed_limit = limits.max_particle_speed_ratio * self.derived.particle_speed_reference;
-        let mut failure = None;
-        self.outcome
-            .validity
-            .resize(self.models.len(), ModelValidity::default());
-        let walls = walls(self.derived.nx, self.derived.ny);
-        // The screens at the open ends hold disks in the conduit but are not fluid walls.
-        let fluid_walls = &walls[2..];
-        let cutoff = self.scene.particles.lubrication_cutoff_cells;
-        for (m, model) in self.models.iter().enumerate() {
-            let gaps = match (&model.particles, model.resolved) {
-                (Some(p), true) => fluid::unresolved_gaps(
-                    self.derived.nx,
-                    self.derived.ny,
-                    p.disks(),
-                    fluid_walls,
-                    cutoff,
-                ),
-                _ => Vec::new(),
-            };
-            let scan = model.fluid.scan(&gaps);
-            let v = &mut self.outcome.validity[m];
-            v.max_gap_density_deviation = v
-                .max_gap_density_deviation
-                .max(scan.max_gap_density_deviation);
-            v.max_density_deviation = v.max_density_deviation.max(scan.max_density_deviation);
-            v.max_mach = v.max_mach.max(scan.max_speed / cs);
-            v.max_fluid_speed_m_s = v.max_fluid_speed_m_s.max(scan.max_speed * dx / dt);
-            let name = &self.outcome.models[m];
-            let operator = self.scene.lattice.operator;
-            let step = self.outcome.steps;
-            let derived = &self.derived;
-            // Where and when, the nearest disk, and what to change: as for a health failure.
-            let place = |cell: [usize; 2]| {
-                let near = model
-                    .particles
-                    .as_ref()
-                    .and_then(|p| near_disk(p.disks(), [cell[0], cell[1], 0], dx));
-                let disk_limit = model.resolved
-                    && near.is_some()
-                    && matches!(operator, OperatorArg::Entropic | OperatorArg::Kbc);
-                format!(
-                    "at step {step}, cell ({}, {}) (x = {:.4} m, y = {:.4} m, time {time:.4} s){}; the run is not a valid solution{}",
-                    cell[0],
-                    cell[1],
-                    (cell[0] as f64 + 0.5) * dx,
-                    (cell[1] as f64 + 0.5) * dx,
-                    near.unwrap_or_default(),
-                    health_advice(operator, disk_limit, derived)
-                )
-            };
-            if failure.is_none() && scan.max_density_deviation > limits.max_density_deviation {
-                failure = Some(format!(
-                    "model {name}: the fluid left the range of the incompressible model: |rho/rho0 - 1| = {:.4} is above validity.max_density_deviation = {} {}",
-                    scan.max_density_deviation,
-                    limits.max_density_deviation,
-                    place(scan.density_cell)
-                ));
-            }
-            if failure.is_none() && scan.max_speed / cs > limits.max_mach {
-                failure = Some(format!(
-                    "model {name}: the local Mach number {:.3} is above validity.max_mach = {} {}",
-                    scan.max_speed / cs,
-                    limits.max_mach,
-                    place(scan.speed_cell)
-                ));
-            }
-            let Some(p) = &model.particles else { continue };
-            for (k, d) in p.disks().iter().enumerate() {
-                let speed = d.velocity[0].hypot(d.velocity[1]);
-                v.max_particle_speed_m_s = v.max_particle_speed_m_s.max(speed * dx / dt);
-                v.max_particle_streamwise_speed_m_s = v
-                    .max_particle_streamwise_speed_m_s
-                    .max(d.velocity[0].abs() * dx / dt);
-                if failure.is_none() && speed > speed_limit {
-                    failure = Some(format!(
-                        "model {name}: disk {k} moves at {:.3} m/s (time {time:.4} s), above validity.max_particle_speed_ratio = {} times the flow's reference speed {:.3} m/s: no flow of this scene moves a disk so fast; the {name} force model left its range",
-                        speed * dx / dt,
-                        limits.max_particle_speed_ratio,
-                        self.derived.particle_speed_reference * dx / dt
-                    ));
-                }
-            }
-        }
-        failure
-    }
-
-    /// The first disk of any model whose position, velocity or angular velocity is not finite.
-    fn particle_failure(&self) -> Option<String> {
-        for (m, model) in self.models.iter().enumerate() {
-            let Some(p) = &model.particles else { continue };
-            for (k, d) in p.disks().iter().enumerate() {
-                let what = if !(d.center[0].is_finite() && d.center[1].is_finite()) {
-                    "position"
-                } else if !(d.velocity[0].is_finite() && d.velocity[1].is_finite()) {
-                    "velocity"
-                } else if !d.omega.is_finite() {
-                    "angular velocity"
-                } else {
-                    continue;
-                };
-                return Some(format!(
-                    "model {}: disk {k}: its {what} is not finite at step {} (time {:.4} s); the {} force model left its range: check fluid.viscosity, particles.density and the disk sizes against the grid",
-                    self.outcome.models[m],
-                    self.outcome.steps,
-                    self.outcome.steps as f64 * self.derived.dt,
-                    self.outcome.models[m],
-                ));
-            }
-        }
-        None
     }
 
     /// Advances every model by `steps` steps with the samples and health checks of a run but no
@@ -791,85 +501,6 @@ impl Run {
     pub fn ranks(&self) -> &crate::ranks::Ranks {
         &self.ranks
     }
-
-    /// Writes the fields and disks of every model at the current step into `out/fields`, and
-    /// the models' `.pvd` series (on several ranks: every rank gathers; the first writes, or,
-    /// with `run.field_files = "per-rank"`, every rank writes its piece of each field and the
-    /// first the `.pvti` naming them). No rank waits on another here, so a rank whose writing
-    /// fails does not hold up the rest; the caller agrees on the outcome.
-    pub fn write_fields(&mut self, out: &Path) -> Result<()> {
-        self.sync_fluids();
-        let per_rank = self.scene.run.field_files == FieldFiles::PerRank;
-        let root = self.ranks.is_root();
-        if !root && !per_rank {
-            return Ok(());
-        }
-        let dir = out.join("fields");
-        std::fs::create_dir_all(&dir)
-            .with_context(|| format!("cannot create {}", dir.display()))?;
-        for (m, model) in self.models.iter().enumerate() {
-            let disks = model.particles.as_ref().map_or(&[][..], |p| p.disks());
-            let name = &self.outcome.models[m];
-            let frame = output::Frame {
-                resolved: model.resolved,
-                step: self.outcome.steps,
-                fluid: model.fluid.as_ref(),
-                disks,
-                scene: &self.scene,
-                derived: &self.derived,
-            };
-            let names: Vec<String> = if per_rank {
-                let (nx, ny) = model.fluid.size();
-                // The pieces are the ranks' slabs of whole columns, as the fluid is cut.
-                let slabs =
-                    lbm_mpi::Blocks::along(lbm_core::Grid::new_2d(nx, ny)?, 0, self.ranks.count())
-                        .context("the fields are cut into one piece of columns per rank")?;
-                let starts: Vec<usize> = (0..slabs.ranks()).map(|r| slabs.offset(r)[0]).collect();
-                let written = frame.write_piece(&dir, name, &starts, self.ranks.rank())?;
-                // Every piece is listed (rank 0 knows their names): a run's files, for copying.
-                [written.parallel, written.disks]
-                    .into_iter()
-                    .chain(written.pieces)
-                    .collect()
-            } else {
-                frame.write_whole(&dir, name)?.into()
-            };
-            if root {
-                for name in names {
-                    let path = format!("fields/{name}");
-                    if !self.outcome.fields.contains(&path) {
-                        self.outcome.fields.push(path);
-                    }
-                }
-            }
-        }
-        self.write_collections(out)
-    }
-
-    /// Writes each model's `.pvd` series in `out/fields` from the frames written so far.
-    /// Only frames present in `out` are listed: a run resumed into another folder starts its
-    /// series at the checkpoint.
-    fn write_collections(&self, out: &Path) -> Result<()> {
-        if !self.ranks.is_root() {
-            return Ok(());
-        }
-        let kept: Vec<String> = self
-            .outcome
-            .fields
-            .iter()
-            .filter(|f| out.join(f).exists())
-            .cloned()
-            .collect();
-        if kept.is_empty() {
-            return Ok(());
-        }
-        output::write_collections(
-            &out.join("fields"),
-            &self.outcome.models,
-            &kept,
-            self.derived.dt,
-        )
-    }
 }
 
 /// The motion of a disk centred at `c` carried by the undisturbed flow of `inlet` (a channel
@@ -912,41 +543,5 @@ mod tests {
         assert!((disks[0].center[0] - (100.0 + v[0])).abs() < 1e-12);
         assert_eq!(disks[0].center[1], y);
         assert_eq!((disks[0].velocity, disks[0].omega), (v, omega));
-    }
-
-    #[test]
-    fn a_failing_cell_next_to_a_disk_names_the_disk() {
-        // Node (x, y) sits at (x + 1/2, y + 1/2): the cell (15, 10) is hypot(5.5, 0.5) - 4 = 1.52
-        // cells from the surface of a disk of radius 4 centred at (10, 10).
-        let disks = [
-            Disk::at_rest([40.0, 10.0], 3.0, 2.5),
-            Disk::at_rest([10.0, 10.0], 4.0, 2.5),
-        ];
-        let note = near_disk(&disks, [15, 10, 0], 1e-3).expect("next to disk 1");
-        assert!(
-            note.contains("1.5 cells from the surface of disk 1"),
-            "{note}"
-        );
-        assert!(note.contains("x = 0.0100 m"), "{note}");
-        // More than two radii from every surface: no note.
-        assert_eq!(near_disk(&disks, [25, 10, 0], 1e-3), None);
-        assert_eq!(near_disk(&[], [15, 10, 0], 1e-3), None);
-    }
-
-    #[test]
-    fn advice_after_a_failure_fits_the_operator_and_the_place() {
-        let derived = Scene::default().derive().expect("the default scene");
-        let bgk = health_advice(OperatorArg::Bgk, true, &derived);
-        assert!(bgk.contains("lattice.operator = \"kbc\""), "{bgk}");
-        let refine = health_advice(OperatorArg::Kbc, false, &derived);
-        assert!(
-            refine.contains("raise lattice.cells_across (now 50)"),
-            "{refine}"
-        );
-        let disk = health_advice(OperatorArg::Entropic, true, &derived);
-        assert!(
-            disk.contains("may not help") && disk.contains("\"explicit\""),
-            "{disk}"
-        );
     }
 }

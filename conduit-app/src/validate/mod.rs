@@ -3,6 +3,7 @@
 pub mod cavity;
 pub mod couette;
 pub mod cylinder;
+mod ghia;
 pub mod particles;
 pub mod plot;
 pub mod poiseuille;
