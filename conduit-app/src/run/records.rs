@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 /// One trajectory sample (SI units).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Sample {
-    /// Model index into [`Outcome::models`].
+    /// Model index into [`Outcome::models`](super::Outcome::models).
     pub model: usize,
     /// Disk index.
     pub particle: usize,
