@@ -16,6 +16,13 @@ pub trait HaloRule<L: Lattice, T: Real, S: Stored<T> = T>: Send + Sync {
     /// Fills `f`'s halo; `time` is the number of steps done so far. A rule may record what it
     /// measures on the way (e.g. the momentum exchanged with an obstacle).
     fn fill(&mut self, f: &mut Populations<L, T, S>, time: u64);
+
+    /// Called after the stream-and-collide that followed [`HaloRule::fill`], with the new
+    /// post-collision populations and `time` the number of steps done before it: a rule that
+    /// acts on the collision of a few cells (an immersed boundary's forcing) completes it here,
+    /// so that the state between steps is whole. Nothing by default.
+    #[inline(always)]
+    fn after_collision(&mut self, _f: &mut Populations<L, T, S>, _time: u64) {}
 }
 
 /// Periodic in every direction: the default.

@@ -188,7 +188,8 @@ where
         self.kernel
     }
 
-    /// One time step: halo rule, then fused stream + collide.
+    /// One time step: halo rule, fused stream + collide, then the halo rule's completion
+    /// ([`HaloRule::after_collision`]).
     pub fn step(&mut self) {
         match self.streaming {
             // `Auto` is decided when the simulation is built; it never reaches a step.
@@ -198,6 +199,7 @@ where
                 let scratch = self.scratch.get_or_insert_with(|| Populations::new(grid));
                 stream_collide(&self.f, scratch, &self.collision, &self.force, self.kernel);
                 core::mem::swap(&mut self.f, scratch);
+                self.halo.after_collision(&mut self.f, self.time);
             }
             Streaming::InPlace => {
                 if self.f.layout() == Layout::Plain {
@@ -205,6 +207,7 @@ where
                 }
                 self.halo.fill(&mut self.f, self.time);
                 stream_collide_in_place(&mut self.f, &self.collision, &self.force, self.kernel);
+                self.halo.after_collision(&mut self.f, self.time);
             }
         }
         self.time += 1;

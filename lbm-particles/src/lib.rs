@@ -4,9 +4,10 @@
 //! (centre, velocity, angle, angular velocity, radius, density), impulse-based particle-particle
 //! and particle-wall collisions with restitution and Coulomb friction (sticking and sliding) and
 //! rotation, short-range repulsion, a uniform-cell-list broad phase (O(N)), and leap-frog
-//! integration with gravity and buoyancy; and two ways to get the hydrodynamic force: resolved
-//! momentum exchange with a D2Q9 fluid ([`DiskCoupling`]) or the explicit drag/lift/added-mass
-//! model of Wiberg & Smith ([`ExplicitForces`]). Rotation, contacts, gravity, lift and added mass
+//! integration with gravity and buoyancy; and three ways to get the hydrodynamic force: resolved
+//! momentum exchange with a D2Q9 fluid ([`DiskCoupling`]), a resolved immersed boundary with
+//! multi-direct forcing ([`ImmersedDisks`]), or the explicit drag/lift/added-mass model of
+//! Wiberg & Smith ([`ExplicitForces`]). Rotation, contacts, gravity, lift and added mass
 //! are compile-time switches ([`On`]/[`Off`]): a switched-off effect is not computed at all.
 //!
 //! Two equal disks meeting head-on with e = 1 exchange their velocities:
@@ -28,6 +29,7 @@ pub mod coupling;
 pub mod disk;
 pub mod effects;
 pub mod explicit;
+pub mod immersed;
 pub mod lubrication;
 pub mod system;
 
@@ -42,5 +44,8 @@ pub use coupling::{
 pub use disk::Disk;
 pub use effects::{Off, On, Switch};
 pub use explicit::{DragLaw, ExplicitForces, FlowField, ForceTerms, LiftVelocity, VelocityGrid};
+pub use immersed::{
+    Delta, ImmersedDisks, ImmersedError, ImmersedParams, ImmersedReport, WithImmersed,
+};
 pub use lubrication::Lubrication;
 pub use system::{ContactEvent, Particles};

@@ -3,3 +3,4 @@
 mod contacts;
 mod coupling;
 mod explicit;
+mod immersed;
