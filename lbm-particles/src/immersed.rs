@@ -10,11 +10,9 @@
 //! Every step, before the stream-and-collide (as [`HaloRule::fill`], after the domain sides):
 //! 1. The momentum of the fluid inside each disk, sum phi (rho u) over the cells with the
 //!    fraction phi of the cell inside the circle (and the angular momentum with that part's
-//!    first moments; exact, [`inside_moments`]), is taken from
-//!    the state the last
-//!    step left, and its change over that step is the internal fluid's inertia in the disk's
-//!    equation (Kempe & Froehlich 2012, J. Comput. Phys. 231:3663, eq. 14; Uhlmann 2005, J.
-//!    Comput. Phys. 209:448 replaces it by rho_f V dv/dt, unstable below a density ratio 1.2).
+//!    first moments; exact, [`inside_moments`]), is taken from the state the last step left;
+//!    its change over that step is the internal fluid's inertia in the disk's equation (Kempe &
+//!    Froehlich 2012, J. Comput. Phys. 231:3663; [`InnerFluid`] has the other ways, measured).
 //! 2. Markers sit on a circle of radius R - r_d, r_d the retraction (Breugem 2012, J. Comput.
 //!    Phys. 231:4469: so that the effective radius is the disk's; 0.4 cells here), about
 //!    `spacing` cells apart, each with the volume 2 pi (R - r_d) / N x 1 cell (a shell one cell
@@ -83,6 +81,27 @@ impl Delta {
     }
 }
 
+/// How the fluid inside a disk enters the disk's equation of motion: the change of its momentum
+/// (Kempe & Froehlich 2012, J. Comput. Phys. 231:3663), taken one of three ways. Measured on the
+/// sand disk of `scripts/validity/sand-*.toml` at 100 cells across (4 cells radius, KBC, tau
+/// 0.5005), turning rate before the bed in a uniform stream and in still water: lagged 2.3 and
+/// 0.25 rad/s; over the step 73 and 7.5 rad/s (a slow growth of the spin); rigid 9.2 and 0.6
+/// rad/s.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum InnerFluid {
+    /// The change of the fluid's momentum inside the disk over the previous step, from the
+    /// disk's volume then to its volume now, summed over the cells: the default.
+    #[default]
+    Lagged,
+    /// The change over the step under way within the disk's volume at its start.
+    Integrated,
+    /// The inside fluid moving rigidly with the disk: rho_f V (v^n - v^(n-1)) and
+    /// rho_f J (omega^n - omega^(n-1)) (Uhlmann 2005, J. Comput. Phys. 209:448), for disks
+    /// denser than the fluid.
+    Rigid,
+}
+
 /// The immersed boundary's parameters (lattice units).
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -98,6 +117,9 @@ pub struct ImmersedParams {
     pub spacing: f64,
     /// Passes of the multi-direct forcing (at least 1).
     pub iterations: u32,
+    /// The inside fluid's inertia.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub inner: InnerFluid,
 }
 
 impl Default for ImmersedParams {
@@ -107,6 +129,7 @@ impl Default for ImmersedParams {
             retraction: 0.4,
             spacing: 1.0,
             iterations: 3,
+            inner: InnerFluid::Lagged,
         }
     }
 }
@@ -149,6 +172,36 @@ impl core::fmt::Display for ImmersedError {
 impl std::error::Error for ImmersedError {}
 
 impl ImmersedParams {
+    /// The markers' forcing gain on a disk of `radius` (cells) against its own velocity, as a
+    /// fraction of the displaced fluid's mass (translation: sum 2 rho dV / (rho pi R^2) =
+    /// 4 R_m / R^2) or inertia (rotation: sum 2 rho dV R_m^2 / (rho pi R^4 / 2) = 8 R_m^3 / R^4),
+    /// the larger; R_m = R - r_d. The forcing takes from the disk in one step the momentum that
+    /// brings that much fluid to its velocity, so an explicit update is stable only when the
+    /// disk's effective mass exceeds it ([`ImmersedParams::virtual_mass`] adds it; a sand disk
+    /// of 4 cells radius diverges within 120 steps at tau = 0.5005 without it: integration test
+    /// `spin_settles_with_the_forcing_mass`).
+    pub fn forcing_mass_ratio(&self, radius: f64) -> f64 {
+        let marker_radius = radius - self.retraction;
+        let translation = 4.0 * marker_radius / (radius * radius);
+        let rotation = 8.0 * marker_radius.powi(3) / radius.powi(4);
+        translation.max(rotation)
+    }
+
+    /// The virtual-mass coefficient (see [`crate::Particles::virtual_mass`]) that keeps the
+    /// explicit update of a disk of `radius` (cells) stable: 1, as for the momentum exchange,
+    /// plus the forcing's gain ([`ImmersedParams::forcing_mass_ratio`]), plus 1 where the inside
+    /// fluid's inertia lags a step ([`InnerFluid::Lagged`], [`InnerFluid::Rigid`]: it adds
+    /// about m_f a^(n-1) to the right-hand side). Measured: the spin of sand disks of 3 to 8 cells
+    /// radius stays bounded down to tau = 0.5005 with it; a 3-cell disk's spin triples at
+    /// tau = 0.5005 without the last term.
+    pub fn virtual_mass(&self, radius: f64) -> f64 {
+        let lag = match self.inner {
+            InnerFluid::Lagged | InnerFluid::Rigid => 1.0,
+            InnerFluid::Integrated => 0.0,
+        };
+        1.0 + self.forcing_mass_ratio(radius) + lag
+    }
+
     /// Checks every parameter's range.
     pub fn check(&self) -> Result<(), ImmersedError> {
         let bad = |name, value: f64, range| Err(ImmersedError::Parameter { name, value, range });
@@ -203,8 +256,19 @@ pub struct ImmersedDisks {
     params: ImmersedParams,
     forces: Vec<[f64; 2]>,
     torques: Vec<f64>,
-    /// The internal fluid's momentum and angular momentum (about the centre) at the last step.
+    /// The internal fluid's momentum and angular momentum (about the centre) at the start of
+    /// the step under way (from [`ImmersedDisks::apply`] to [`ImmersedDisks::settle`]).
+    #[cfg_attr(feature = "serde", serde(skip))]
     inner: Vec<[f64; 3]>,
+    /// The inside fluid's momenta at the start of the last step ([`InnerFluid::Lagged`]).
+    #[cfg_attr(feature = "serde", serde(default))]
+    last_start: Vec<[f64; 3]>,
+    /// Each disk's velocity and angular velocity at the last step ([`InnerFluid::Rigid`]).
+    #[cfg_attr(feature = "serde", serde(default))]
+    previous: Vec<[f64; 3]>,
+    /// Whether a step's forcing awaits [`ImmersedDisks::settle`].
+    #[cfg_attr(feature = "serde", serde(skip))]
+    unsettled: bool,
     /// The force density of the last step at every node that had one (cell index, force).
     forced: Vec<(usize, [f64; 2])>,
     /// Index into `forced` of every cell, `NONE` where no force acts (rebuilt from `forced`).
@@ -244,6 +308,9 @@ impl ImmersedDisks {
             forces: vec![[0.0; 2]; n],
             torques: vec![0.0; n],
             inner: Vec::new(),
+            unsettled: false,
+            previous: Vec::new(),
+            last_start: Vec::new(),
             forced: Vec::new(),
             slot: vec![NONE; nx * ny],
             pending: Vec::new(),
@@ -266,7 +333,6 @@ impl ImmersedDisks {
         if disks.len() != self.disks.len() {
             self.forces = vec![[0.0; 2]; disks.len()];
             self.torques = vec![0.0; disks.len()];
-            self.inner.clear();
         }
         self.disks = disks.to_vec();
         Ok(())
@@ -453,22 +519,25 @@ impl ImmersedDisks {
             }
         }
         let n = self.disks.len();
-        // 1. The internal fluid's inertia, from the state the last step left (with its force).
-        let inner: Vec<[f64; 3]> = self
+        // 1. The fluid's momentum inside each disk at the start of the step (with the force of
+        // the last step taken out of its velocity); `settle` takes its change over the step.
+        let start: Vec<[f64; 3]> = self
             .disks
             .iter()
             .map(|d| self.inner_momentum(f, d))
             .collect();
-        let rate: Vec<[f64; 3]> = if self.inner.len() == n {
-            inner
-                .iter()
-                .zip(&self.inner)
-                .map(|(a, b)| [a[0] - b[0], a[1] - b[1], a[2] - b[2]])
-                .collect()
-        } else {
-            vec![[0.0; 3]; n]
-        };
-        self.inner = inner;
+        let lagged: Vec<[f64; 3]> =
+            if self.params.inner == InnerFluid::Lagged && self.last_start.len() == n {
+                start
+                    .iter()
+                    .zip(&self.last_start)
+                    .map(|(a, b)| [a[0] - b[0], a[1] - b[1], a[2] - b[2]])
+                    .collect()
+            } else {
+                vec![[0.0; 3]; n]
+            };
+        self.last_start = start.clone();
+        self.inner = start;
         for (cell, _) in self.forced.drain(..) {
             self.slot[cell] = NONE;
         }
@@ -546,8 +615,8 @@ impl ImmersedDisks {
         }
         markers.clear();
         for k in 0..n {
-            self.forces[k] = [force_on[k][0] + rate[k][0], force_on[k][1] + rate[k][1]];
-            self.torques[k] = torque_on[k] + rate[k][2];
+            self.forces[k] = [force_on[k][0] + lagged[k][0], force_on[k][1] + lagged[k][1]];
+            self.torques[k] = torque_on[k] + lagged[k][2];
         }
         self.report = report;
         // 5. What the force changes in each node's collision.
@@ -564,11 +633,18 @@ impl ImmersedDisks {
             self.slot[node.cell] = self.forced.len() as u32;
             self.forced.push((node.cell, node.force));
         }
+        self.unsettled = true;
     }
 
     /// Adds to each forced node what its collision lacked (after the stream-and-collide).
+    ///
+    /// Then adds to each disk's force and torque the change of its internal fluid's momentum
+    /// over the step, within the disk's volume at the step's start (Kempe & Froehlich 2012):
+    /// taken over the step itself, it returns to the disk at once what the markers gave the
+    /// fluid inside it, which keeps the explicit coupling stable for smaller disks than a
+    /// change lagging one step behind.
     pub fn settle<L: Lattice, T: Real, S: Stored<T>>(&mut self, f: &mut Populations<L, T, S>) {
-        if self.pending.is_empty() {
+        if !self.unsettled {
             return;
         }
         for ((cell, _), delta) in self.forced.iter().zip(self.pending.chunks_exact(L::Q)) {
@@ -579,6 +655,38 @@ impl ImmersedDisks {
             }
         }
         self.pending.clear();
+        self.unsettled = false;
+        let n = self.disks.len();
+        for k in 0..n {
+            let d = self.disks[k];
+            let change = match self.params.inner {
+                InnerFluid::Lagged => [0.0; 3],
+                InnerFluid::Integrated => {
+                    let (end, start) = (self.inner_momentum(f, &d), self.inner[k]);
+                    [end[0] - start[0], end[1] - start[1], end[2] - start[2]]
+                }
+                InnerFluid::Rigid => match self.previous.get(k) {
+                    Some(p) if self.previous.len() == n => {
+                        let mass = d.area();
+                        let inertia = 0.5 * mass * d.radius * d.radius;
+                        [
+                            mass * (d.velocity[0] - p[0]),
+                            mass * (d.velocity[1] - p[1]),
+                            inertia * (d.omega - p[2]),
+                        ]
+                    }
+                    _ => [0.0; 3],
+                },
+            };
+            self.forces[k][0] += change[0];
+            self.forces[k][1] += change[1];
+            self.torques[k] += change[2];
+        }
+        self.previous = self
+            .disks
+            .iter()
+            .map(|d| [d.velocity[0], d.velocity[1], d.omega])
+            .collect();
     }
 }
 

@@ -45,7 +45,7 @@ pub use disk::Disk;
 pub use effects::{Off, On, Switch};
 pub use explicit::{DragLaw, ExplicitForces, FlowField, ForceTerms, LiftVelocity, VelocityGrid};
 pub use immersed::{
-    Delta, ImmersedDisks, ImmersedError, ImmersedParams, ImmersedReport, WithImmersed,
+    Delta, ImmersedDisks, ImmersedError, ImmersedParams, ImmersedReport, InnerFluid, WithImmersed,
 };
 pub use lubrication::Lubrication;
 pub use system::{ContactEvent, Particles};

@@ -7,17 +7,19 @@ use anyhow::Result;
 use lbm_boundaries::Profile;
 use lbm_core::D2Q9;
 use lbm_particles::{
-    ContactLaw, Disk, DiskCoupling, Exchange, LiftVelocity, Lubrication, Refill, SurfaceRule, Wall,
+    ContactLaw, Disk, DiskCoupling, Exchange, ImmersedDisks, ImmersedParams, InnerFluid,
+    LiftVelocity, Lubrication, Refill, SurfaceRule, Wall,
 };
 
 use super::fluid::{Channel, ChannelSetup, DiskLink, FluidSide, NoDisks, shape_of};
-use super::particles::{self, ParticleSetup};
+use super::particles::{self, ParticleSetup, RESOLVED_VIRTUAL_MASS};
 use super::ranked::RankedChannel;
 use super::{Model, Outcome, Phases, Run};
 use crate::dispatch::{OperatorJob, OperatorStats, with_operator};
 use crate::ranks::Ranks;
 use crate::scene::{
-    Derived, ForceModel, Scene, SceneExchange, SceneLiftVelocity, SceneRefill, SceneSurface,
+    Derived, ForceModel, Scene, SceneCoupling, SceneExchange, SceneInnerFluid, SceneLiftVelocity,
+    SceneRefill, SceneSurface,
 };
 use lbm_mpi::Shared;
 
@@ -80,6 +82,40 @@ fn channel<D: DiskLink>(
             transport: ranks.transport(),
         },
     )
+}
+
+/// The immersed boundary's parameters the scene asks for.
+fn immersed_params(scene: &Scene) -> ImmersedParams {
+    ImmersedParams {
+        inner: match scene.particles.immersed_inner_fluid {
+            SceneInnerFluid::Integrated => InnerFluid::Integrated,
+            SceneInnerFluid::Lagged => InnerFluid::Lagged,
+            SceneInnerFluid::Rigid => InnerFluid::Rigid,
+        },
+        ..ImmersedParams::default()
+    }
+}
+
+/// The momentum-exchange coupling of `disks` the scene asks for.
+fn momentum_exchange(scene: &Scene, derived: &Derived, disks: &[Disk]) -> DiskCoupling {
+    let exchange = match scene.particles.exchange {
+        SceneExchange::GalileanInvariant => Exchange::GalileanInvariant,
+        SceneExchange::Ladd => Exchange::Ladd,
+    };
+    let surface = match scene.particles.surface {
+        SceneSurface::Interpolated => SurfaceRule::Interpolated,
+        SceneSurface::Halfway => SurfaceRule::Halfway,
+        SceneSurface::Grad => SurfaceRule::Grad { tau: derived.tau },
+    };
+    let refill = match scene.particles.refill {
+        SceneRefill::Equilibrium => Refill::Equilibrium,
+        SceneRefill::NonEquilibrium => Refill::NonEquilibrium,
+    };
+    DiskCoupling::new(derived.nx, derived.ny, disks.to_vec())
+        .with_refill(refill)
+        .with_exchange(exchange)
+        .with_surface(surface)
+        .with_seal(scene.particles.seal_cells)
 }
 
 /// Smallest gap (cells) the lubrication formula uses: at 1% of a cell the squeeze force is
@@ -147,6 +183,15 @@ impl Run {
                 floor: LUBRICATION_FLOOR_CELLS,
             }),
             repulsion: scene.particles.repulsion,
+            resolved_virtual_mass: match scene.particles.coupling {
+                SceneCoupling::MomentumExchange => RESOLVED_VIRTUAL_MASS,
+                // The markers' forcing takes momentum from a disk as fast as a mass of fluid that
+                // rivals a small disk's: that much more virtual mass keeps the update stable.
+                SceneCoupling::ImmersedBoundary => disks
+                    .iter()
+                    .map(|d| immersed_params(&scene).virtual_mass(d.radius))
+                    .fold(RESOLVED_VIRTUAL_MASS, f64::max),
+            },
         };
         let mut models = Vec::new();
         let mut names = Vec::new();
@@ -163,29 +208,25 @@ impl Run {
             for &m in &scene.particles.force_models {
                 let (fluid, side, resolved) = match m {
                     ForceModel::Resolved => {
-                        let exchange = match scene.particles.exchange {
-                            SceneExchange::GalileanInvariant => Exchange::GalileanInvariant,
-                            SceneExchange::Ladd => Exchange::Ladd,
+                        let fluid = match scene.particles.coupling {
+                            SceneCoupling::MomentumExchange => channel(
+                                &scene,
+                                &derived,
+                                momentum_exchange(&scene, &derived, &disks),
+                                &ranks,
+                            )?,
+                            SceneCoupling::ImmersedBoundary => {
+                                let link = ImmersedDisks::new(
+                                    derived.nx,
+                                    derived.ny,
+                                    disks.clone(),
+                                    immersed_params(&scene),
+                                )
+                                .map_err(|e| anyhow::anyhow!("particles.disk: {e}"))?;
+                                channel(&scene, &derived, link, &ranks)?
+                            }
                         };
-                        let surface = match scene.particles.surface {
-                            SceneSurface::Interpolated => SurfaceRule::Interpolated,
-                            SceneSurface::Halfway => SurfaceRule::Halfway,
-                            SceneSurface::Grad => SurfaceRule::Grad { tau: derived.tau },
-                        };
-                        let refill = match scene.particles.refill {
-                            SceneRefill::Equilibrium => Refill::Equilibrium,
-                            SceneRefill::NonEquilibrium => Refill::NonEquilibrium,
-                        };
-                        let coupling = DiskCoupling::new(derived.nx, derived.ny, disks.clone())
-                            .with_refill(refill)
-                            .with_exchange(exchange)
-                            .with_surface(surface)
-                            .with_seal(scene.particles.seal_cells);
-                        (
-                            channel(&scene, &derived, coupling, &ranks)?,
-                            particles::resolved(&setup, scene.effects),
-                            true,
-                        )
+                        (fluid, particles::resolved(&setup, scene.effects), true)
                     }
                     ForceModel::Explicit => (
                         channel(&scene, &derived, NoDisks, &ranks)?,

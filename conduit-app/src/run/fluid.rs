@@ -8,21 +8,48 @@ use anyhow::{Result, ensure};
 use lbm_boundaries::{DomainSides, Face, Profile, Shape, Side};
 use lbm_core::{CellFlags, Collision, D2Q9, Grid, HaloRule, HealthError, Populations, Simulation};
 use lbm_entropic::EntropicStats;
-use lbm_particles::{Columns, Disk, DiskCoupling, FlowField};
+use lbm_particles::{Columns, Disk, DiskCoupling, FlowField, ImmersedDisks};
 
 use super::patches::Patches;
 use crate::dispatch::OperatorStats;
 use crate::scene::{InletRule, OutletRule};
 
-/// Disks as the fluid sees them: none (a zero-sized type, the bare kernel) or resolved.
+/// Disks as the fluid sees them: none (a zero-sized type, the bare kernel), resolved by
+/// momentum exchange or by an immersed boundary.
 pub trait DiskLink: Send + Sync + 'static {
-    /// Whether disks block the fluid.
+    /// Whether disks act on the fluid.
     const ACTIVE: bool;
-    /// Covering, refill, moving bounce-back and momentum exchange.
-    fn apply(&mut self, f: &mut Populations<D2Q9, f64>);
-    /// The coupling, if any.
+    /// Before the stream-and-collide: covering, refill, moving bounce-back and momentum
+    /// exchange, or the immersed boundary's forcing (which collides its nodes with `operator`).
+    fn apply<C: Collision<D2Q9, f64>>(&mut self, f: &mut Populations<D2Q9, f64>, operator: &C);
+    /// After the stream-and-collide (the immersed boundary completes its nodes' collisions).
+    fn after_collision(&mut self, _f: &mut Populations<D2Q9, f64>) {}
+    /// Hands the disks' state to the coupling.
+    fn set_disks(&mut self, _disks: &[Disk]) {}
+    /// Force and torque on each disk during the last step (empty without disks).
+    fn hydro(&self) -> (&[[f64; 2]], &[f64]) {
+        (&[], &[])
+    }
+    /// Whether cell (x, y) is covered by a disk (no fluid there).
+    fn is_solid(&self, _x: usize, _y: usize) -> bool {
+        false
+    }
+    /// The force density the disks put on cell (x, y) in the last step (lattice units): the
+    /// fluid's velocity there is (sum f* c - F / 2) / rho.
+    fn force_at(&self, _x: usize, _y: usize) -> [f64; 2] {
+        [0.0; 2]
+    }
+    /// The coupling's state, for a checkpoint.
+    fn state(&self) -> Option<serde_json::Value> {
+        None
+    }
+    /// Restores a state saved by [`DiskLink::state`].
+    fn restore_state(&mut self, _state: serde_json::Value) -> Result<()> {
+        Ok(())
+    }
+    /// The momentum-exchange coupling, if that is the link (the ranks exchange its tallies).
     fn coupling(&self) -> Option<&DiskCoupling>;
-    /// The coupling, if any.
+    /// The momentum-exchange coupling, if that is the link.
     fn coupling_mut(&mut self) -> Option<&mut DiskCoupling>;
     /// The same link working on the columns `columns` of the grid only (one rank's slab).
     fn on_columns(self, columns: Columns) -> Result<Self>
@@ -36,7 +63,7 @@ pub struct NoDisks;
 
 impl DiskLink for NoDisks {
     const ACTIVE: bool = false;
-    fn apply(&mut self, _f: &mut Populations<D2Q9, f64>) {}
+    fn apply<C: Collision<D2Q9, f64>>(&mut self, _f: &mut Populations<D2Q9, f64>, _: &C) {}
     fn coupling(&self) -> Option<&DiskCoupling> {
         None
     }
@@ -50,8 +77,24 @@ impl DiskLink for NoDisks {
 
 impl DiskLink for DiskCoupling {
     const ACTIVE: bool = true;
-    fn apply(&mut self, f: &mut Populations<D2Q9, f64>) {
+    fn apply<C: Collision<D2Q9, f64>>(&mut self, f: &mut Populations<D2Q9, f64>, _: &C) {
         DiskCoupling::apply(self, f);
+    }
+    fn set_disks(&mut self, disks: &[Disk]) {
+        DiskCoupling::set_disks(self, disks);
+    }
+    fn hydro(&self) -> (&[[f64; 2]], &[f64]) {
+        (self.mean_forces(), self.mean_torques())
+    }
+    fn is_solid(&self, x: usize, y: usize) -> bool {
+        DiskCoupling::is_solid(self, x, y)
+    }
+    fn state(&self) -> Option<serde_json::Value> {
+        Some(serde_json::to_value(self).expect("coupling state is plain numbers"))
+    }
+    fn restore_state(&mut self, state: serde_json::Value) -> Result<()> {
+        *self = serde_json::from_value(state)?;
+        Ok(())
     }
     fn coupling(&self) -> Option<&DiskCoupling> {
         Some(self)
@@ -65,23 +108,71 @@ impl DiskLink for DiskCoupling {
     }
 }
 
-/// The conduit's halo rule: the domain sides, then the disks, each timed.
+impl DiskLink for ImmersedDisks {
+    const ACTIVE: bool = true;
+    fn apply<C: Collision<D2Q9, f64>>(&mut self, f: &mut Populations<D2Q9, f64>, operator: &C) {
+        ImmersedDisks::apply(self, f, operator);
+    }
+    fn after_collision(&mut self, f: &mut Populations<D2Q9, f64>) {
+        self.settle(f);
+    }
+    fn set_disks(&mut self, disks: &[Disk]) {
+        // The radii were checked when the link was built and do not change.
+        ImmersedDisks::set_disks(self, disks).expect("disk radii checked at the start");
+    }
+    fn hydro(&self) -> (&[[f64; 2]], &[f64]) {
+        (self.forces(), self.torques())
+    }
+    fn force_at(&self, x: usize, y: usize) -> [f64; 2] {
+        ImmersedDisks::force_at(self, x, y)
+    }
+    fn state(&self) -> Option<serde_json::Value> {
+        Some(serde_json::to_value(self).expect("coupling state is plain numbers"))
+    }
+    fn restore_state(&mut self, state: serde_json::Value) -> Result<()> {
+        *self = serde_json::from_value(state)?;
+        Ok(())
+    }
+    fn coupling(&self) -> Option<&DiskCoupling> {
+        None
+    }
+    fn coupling_mut(&mut self) -> Option<&mut DiskCoupling> {
+        None
+    }
+    fn on_columns(self, _columns: Columns) -> Result<Self> {
+        anyhow::bail!(
+            "particles.coupling = \"immersed-boundary\" runs on one rank for now (its markers' \
+             supports cross the slabs' edges); use \"momentum-exchange\" on several ranks"
+        )
+    }
+}
+
+/// The conduit's halo rule: the domain sides, then the disks, each timed; `operator` is a copy
+/// of the fluid's collision operator (an immersed boundary collides its nodes with it).
 #[derive(Clone, Debug)]
-pub struct ConduitHalo<D> {
+pub struct ConduitHalo<C, D> {
     sides: DomainSides<f64>,
     disks: D,
+    operator: C,
     boundary_seconds: f64,
     coupling_seconds: f64,
 }
 
-impl<D: DiskLink> HaloRule<D2Q9, f64> for ConduitHalo<D> {
+impl<C: Collision<D2Q9, f64>, D: DiskLink> HaloRule<D2Q9, f64> for ConduitHalo<C, D> {
     fn fill(&mut self, f: &mut Populations<D2Q9, f64>, time: u64) {
         let start = Instant::now();
         self.sides.fill(f, time);
         self.boundary_seconds += start.elapsed().as_secs_f64();
         if D::ACTIVE {
             let start = Instant::now();
-            self.disks.apply(f);
+            self.disks.apply(f, &self.operator);
+            self.coupling_seconds += start.elapsed().as_secs_f64();
+        }
+    }
+    fn after_collision(&mut self, f: &mut Populations<D2Q9, f64>, _time: u64) {
+        if D::ACTIVE {
+            let start = Instant::now();
+            self.disks.after_collision(f);
             self.coupling_seconds += start.elapsed().as_secs_f64();
         }
     }
@@ -296,13 +387,13 @@ pub fn scan_cells(
 
 /// The FluidSide of a simulation with operator `C` and disks `D`.
 pub struct Channel<C, D> {
-    sim: Simulation<D2Q9, f64, C, lbm_core::NoForce, ConduitHalo<D>>,
+    sim: Simulation<D2Q9, f64, C, lbm_core::NoForce, ConduitHalo<C, D>>,
     stepping_seconds: f64,
 }
 
 impl<C, D> Channel<C, D>
 where
-    C: Collision<D2Q9, f64> + OperatorStats + Send + Sync + 'static,
+    C: Collision<D2Q9, f64> + Clone + OperatorStats + Send + Sync + 'static,
     D: DiskLink,
 {
     /// The channel `setup` describes, with operator `collision` and disks `disks`.
@@ -311,6 +402,7 @@ where
         let halo = ConduitHalo {
             sides: setup.sides(),
             disks,
+            operator: collision.clone(),
             boundary_seconds: 0.0,
             coupling_seconds: 0.0,
         };
@@ -342,7 +434,7 @@ pub fn shape_of(scene: &crate::scene::Scene, dx: f64) -> Shape {
 
 impl<C, D> FluidSide for Channel<C, D>
 where
-    C: Collision<D2Q9, f64> + OperatorStats + Send + Sync + 'static,
+    C: Collision<D2Q9, f64> + Clone + OperatorStats + Send + Sync + 'static,
     D: DiskLink,
 {
     fn step(&mut self) {
@@ -357,26 +449,21 @@ where
         (self.sim.grid().nx(), self.sim.grid().ny())
     }
     fn set_disks(&mut self, disks: &[Disk]) {
-        if let Some(c) = self.sim.halo_mut().disks.coupling_mut() {
-            c.set_disks(disks);
-        }
+        self.sim.halo_mut().disks.set_disks(disks);
     }
     fn hydro(&self) -> (&[[f64; 2]], &[f64]) {
-        match self.sim.halo().disks.coupling() {
-            Some(c) => (c.mean_forces(), c.mean_torques()),
-            None => (&[], &[]),
-        }
+        self.sim.halo().disks.hydro()
     }
     fn macroscopic(&self, x: usize, y: usize) -> (f64, [f64; 2]) {
         let (rho, u) = self.sim.macroscopic(x, y, 0);
-        (rho, [u[0], u[1]])
+        let force = self.sim.halo().disks.force_at(x, y);
+        (
+            rho,
+            [u[0] - 0.5 * force[0] / rho, u[1] - 0.5 * force[1] / rho],
+        )
     }
     fn is_solid(&self, x: usize, y: usize) -> bool {
-        self.sim
-            .halo()
-            .disks
-            .coupling()
-            .is_some_and(|c| c.is_solid(x, y))
+        self.sim.halo().disks.is_solid(x, y)
     }
     fn health(&mut self, mach_limit: f64) -> Result<(), HealthError> {
         match self.sim.halo().disks.coupling() {
@@ -403,11 +490,7 @@ where
         self.sim.populations().plain_data()
     }
     fn coupling_state(&self) -> Option<serde_json::Value> {
-        self.sim
-            .halo()
-            .disks
-            .coupling()
-            .map(|c| serde_json::to_value(c).expect("coupling state is plain numbers"))
+        self.sim.halo().disks.state()
     }
     fn restore(
         &mut self,
@@ -425,8 +508,8 @@ where
             populations.len(),
         );
         self.sim.set_time(time);
-        if let (Some(c), Some(state)) = (self.sim.halo_mut().disks.coupling_mut(), coupling) {
-            *c = serde_json::from_value(state)?;
+        if let Some(state) = coupling {
+            self.sim.halo_mut().disks.restore_state(state)?;
         }
         Ok(())
     }

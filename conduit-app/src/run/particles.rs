@@ -103,6 +103,9 @@ pub struct ParticleSetup {
     pub lubrication: Option<Lubrication>,
     /// Short-range repulsion over one cell.
     pub repulsion: bool,
+    /// Resolved model: the virtual-mass coefficient of its disks' update
+    /// ([`RESOLVED_VIRTUAL_MASS`], plus the immersed boundary's forcing gain where it couples).
+    pub resolved_virtual_mass: f64,
 }
 
 impl ParticleSetup {
@@ -282,7 +285,7 @@ impl ForSwitches for ResolvedBuilder<'_> {
         // Close to tau = 1/2 the fluid barely damps the period-2 added-mass oscillation of the
         // explicit coupling (a sand disk at 2.5 cells of radius diverges within 100 steps
         // without this); the virtual-mass stabilisation removes it and is exact at steady motion.
-        particles.virtual_mass = RESOLVED_VIRTUAL_MASS;
+        particles.virtual_mass = self.0.resolved_virtual_mass;
         particles.lubrication = self.0.lubrication;
         Box::new(Resolved {
             particles,

@@ -114,6 +114,22 @@ impl Scene {
             self.particles.release_time,
             r.duration
         );
+        if self.particles.coupling == super::SceneCoupling::ImmersedBoundary
+            && self
+                .particles
+                .force_models
+                .contains(&super::ForceModel::Resolved)
+        {
+            for (k, d) in self.particles.disk.iter().enumerate() {
+                ensure!(
+                    d.radius / dx >= 2.0,
+                    "particles.disk[{k}].radius = {} m is {:.2} cells at lattice.cells_across = {}: particles.coupling = \"immersed-boundary\" needs at least 2 cells of radius (its markers' supports reach 1.5 cells each way)",
+                    d.radius,
+                    d.radius / dx,
+                    self.lattice.cells_across
+                );
+            }
+        }
         let cells_per_radius = self.particles.disk.iter().map(|d| d.radius / dx).collect();
         let speed = self.particle_speed_reference(f);
         let boundary_layer_cells: Vec<f64> = self
@@ -152,6 +168,19 @@ impl Scene {
         if thinnest < 1.0 && self.particles.force_models.contains(&ForceModel::Resolved) {
             warnings.push(format!(
                 "the resolved disks' boundary layers, d / sqrt(Re_p) at the reference speed {speed:.3} m/s, span {thinnest:.2} cells at the thinnest (under one): their torques are under-resolved, a disk carried across the grid while it falls turns the wrong way, and its path converges slowly under refinement (docs/validity.md)"
+            ));
+        }
+        let immersed = self.particles.coupling == super::SceneCoupling::ImmersedBoundary
+            && self.particles.force_models.contains(&ForceModel::Resolved);
+        let smallest = self
+            .particles
+            .disk
+            .iter()
+            .map(|d| d.radius / dx)
+            .fold(f64::INFINITY, f64::min);
+        if immersed && smallest < 3.0 {
+            warnings.push(format!(
+                "the immersed-boundary disks are {smallest:.2} cells in radius at the smallest: under 3 the fluid the markers force rivals a disk's rotational inertia and the explicit coupling may diverge (a sand disk's spin grows at 2 cells and tau 0.5005, docs/validity.md); raise lattice.cells_across"
             ));
         }
         Ok(Derived {

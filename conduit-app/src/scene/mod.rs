@@ -262,6 +262,31 @@ impl ForceModel {
     }
 }
 
+/// How the resolved model couples the disks with the fluid.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SceneCoupling {
+    /// Cells inside a disk are solid; moving bounce-back and momentum exchange on the links
+    /// (Ladd 1994; Wen et al. 2014), the paper's method.
+    MomentumExchange,
+    /// Fluid everywhere; markers on each surface force the fluid to the disk's motion
+    /// (multi-direct forcing, Breugem 2012; internal inertia, Kempe & Froehlich 2012).
+    ImmersedBoundary,
+}
+
+/// How the immersed boundary puts the fluid inside a disk into its equation of motion.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SceneInnerFluid {
+    /// Its momentum's change over the last step, summed over the cells (Kempe & Froehlich
+    /// 2012): the default.
+    Lagged,
+    /// The same change over the step under way.
+    Integrated,
+    /// Moving rigidly with the disk (Uhlmann 2005): for disks denser than the fluid.
+    Rigid,
+}
+
 /// Momentum-exchange form of the resolved model.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -354,6 +379,10 @@ pub struct ParticleSpec {
     pub restitution: f64,
     /// Coulomb friction.
     pub friction: f64,
+    /// How the resolved model couples disks and fluid.
+    pub coupling: SceneCoupling,
+    /// Immersed boundary: the inside fluid's inertia.
+    pub immersed_inner_fluid: SceneInnerFluid,
     /// Momentum exchange form (resolved).
     pub exchange: SceneExchange,
     /// Drag law (explicit).

@@ -740,3 +740,62 @@ fn the_validity_scenes_set_up() {
     }
     assert!(count >= 10, "{count} scenes in {dir}");
 }
+
+/// The immersed-boundary coupling runs the small scene valid next to the explicit model, its
+/// disks fall and are carried, no cell is solid (the fluid fills the disks), and a run resumed
+/// from a checkpoint (whose coupling state holds the markers' last forcing) ends bit for bit
+/// where the whole run does.
+#[test]
+fn immersed_boundary_runs_valid_and_resumes_bit_for_bit() {
+    let dir = tmp("immersed");
+    let path = small_scene(&dir, "[particles]\ncoupling = \"immersed-boundary\"\n");
+    let whole = dir.join("whole");
+    let out = conduit(&[
+        "--json",
+        "run",
+        &path,
+        "--out",
+        whole.to_str().unwrap(),
+        "--checkpoint-every",
+        "100",
+        "--keep-checkpoints",
+        "0",
+        "--quiet",
+    ]);
+    let report = json_of(&out);
+    assert!(out.status.success(), "{report}");
+    assert_eq!(report["passed"], true, "{report}");
+    assert_eq!(
+        report["details"]["scene"]["particles"]["coupling"],
+        "immersed-boundary"
+    );
+    let trajectories = std::fs::read_to_string(whole.join("trajectories.csv")).unwrap();
+    let last: Vec<&str> = trajectories
+        .lines()
+        .filter(|l| l.starts_with("resolved,0,"))
+        .next_back()
+        .unwrap()
+        .split(',')
+        .collect();
+    // Released in the stream, the first disk has moved downstream.
+    let x: f64 = last[4].parse().unwrap();
+    assert!(x > 0.031, "disk 0 at x = {x}");
+    let resumed = dir.join("resumed");
+    let out = conduit(&[
+        "resume",
+        whole.join("checkpoint_0000000100.ckpt").to_str().unwrap(),
+        "--out",
+        resumed.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for file in ["trajectories.csv", "fields/resolved_00000300.vti"] {
+        let a = std::fs::read(whole.join(file)).unwrap();
+        let b = std::fs::read(resumed.join(file)).unwrap();
+        assert!(a == b, "{file} differs after resume");
+    }
+}
