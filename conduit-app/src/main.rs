@@ -3,7 +3,9 @@
 //!
 //! Exit status: 0 when the case ran and passed, 1 when it ran but missed its tolerance or went
 //! unhealthy, 2 for bad input (usage errors and out-of-range values), 130/143 when a run was
-//! interrupted by SIGINT/SIGTERM (its outputs so far written).
+//! interrupted by SIGINT/SIGTERM (its outputs so far written). Under mpirun every rank exits with
+//! the same status where the ranks agreed on a refusal (rank 0 prints it); an error only one rank
+//! met after that is printed by that rank.
 
 use std::process::ExitCode;
 
@@ -54,7 +56,18 @@ fn main() -> ExitCode {
     };
     match outcome {
         Ok(report) if !root => ExitCode::from(u8::from(!report.passed)),
-        Err(_) if !root => ExitCode::from(2),
+        Err(e) if !root => {
+            // An agreed refusal is rank 0's to print; any other error only this rank met, so it
+            // says it here.
+            if !conduit_app::ranks::is_agreed(&e) {
+                let rank = conduit_app::ranks::Ranks::world().rank();
+                io::err(&format!(
+                    "error (rank {rank}): {}\n",
+                    Refusal::from_error(&e).message
+                ));
+            }
+            ExitCode::from(2)
+        }
         Ok(report) => {
             if cli.json {
                 match serde_json::to_string(&report) {

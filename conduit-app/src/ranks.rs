@@ -87,6 +87,25 @@ impl Ranks {
         }
     }
 
+    /// `here` where every rank's step succeeded; otherwise, on every rank, the error of the first
+    /// rank (in rank order) that failed, as an [`Agreed`] refusal: a failure that only one rank
+    /// meets (its own file, folder or memory) stops every rank, and rank 0 prints it once (every
+    /// rank calls this at the same point).
+    pub fn agree<T>(&self, here: anyhow::Result<T>) -> anyhow::Result<T> {
+        if self.count() == 1 {
+            return here;
+        }
+        match self.first_message(here.as_ref().err().map(|e| format!("{e:#}"))) {
+            None => here,
+            Some((rank, message)) => Err(Agreed {
+                rank,
+                ranks: self.count(),
+                message,
+            }
+            .into()),
+        }
+    }
+
     /// The message of the first rank (in rank order) whose `here` holds one, with that rank:
     /// every rank learns what failed where, though only rank 0 prints (every rank calls this at
     /// the same point).
@@ -110,4 +129,34 @@ impl Ranks {
                 (rank, String::from_utf8_lossy(&bytes).into_owned())
             })
     }
+}
+
+/// A refusal every rank returns alike after [`Ranks::agree`]: rank 0 prints it (naming the rank
+/// that met it), the others exit without repeating it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Agreed {
+    /// The first rank that failed.
+    pub rank: usize,
+    /// How many ranks ran.
+    pub ranks: usize,
+    /// That rank's error.
+    pub message: String,
+}
+
+impl std::fmt::Display for Agreed {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.rank == 0 {
+            f.write_str(&self.message)
+        } else {
+            write!(f, "rank {}: {}", self.rank, self.message)
+        }
+    }
+}
+
+impl std::error::Error for Agreed {}
+
+/// Whether `e` is (or was caused by) a refusal the ranks agreed on: rank 0 prints those.
+pub fn is_agreed(e: &anyhow::Error) -> bool {
+    e.chain()
+        .any(|cause| cause.downcast_ref::<Agreed>().is_some())
 }

@@ -211,8 +211,31 @@ pub fn read(path: &Path) -> Result<Run> {
 }
 
 /// Reads a checkpoint and rebuilds the run at its step on `ranks` (every rank reads the file;
-/// a checkpoint holds the whole fields, whatever the number of ranks that wrote it).
+/// a checkpoint holds the whole fields, whatever the number of ranks that wrote it). A file
+/// that one rank cannot read stops every rank with that rank's reason.
 pub fn read_on(path: &Path, ranks: crate::ranks::Ranks) -> Result<Run> {
+    // Each rank reads and restores alone; the ranks agree before the first collective step.
+    let mut run = ranks.agree(restore_on(path, ranks.clone()))?;
+    let healthy = run
+        .models
+        .iter_mut()
+        .enumerate()
+        .try_for_each(|(k, model)| {
+            model.fluid.health(HEALTH_MACH_LIMIT).map_err(|e| {
+                anyhow::anyhow!(
+                    "{}: section 'populations[{k}]': the restored fluid is not healthy: {}",
+                    path.display(),
+                    e.finding()
+                )
+            })
+        });
+    ranks.agree(healthy)?;
+    Ok(run)
+}
+
+/// The run a checkpoint holds, restored on this rank without a collective step (health is
+/// judged by [`read_on`]).
+fn restore_on(path: &Path, ranks: crate::ranks::Ranks) -> Result<Run> {
     let file = std::fs::File::open(path)
         .with_context(|| format!("cannot open the checkpoint {}", path.display()))?;
     let size = file
@@ -287,13 +310,6 @@ pub fn read_on(path: &Path, ranks: crate::ranks::Ranks) -> Result<Run> {
             .fluid
             .restore(&values, state.time, state.coupling)
             .with_context(|| format!("{}: section '{name}'", path.display()))?;
-        model.fluid.health(HEALTH_MACH_LIMIT).map_err(|e| {
-            anyhow::anyhow!(
-                "{}: section '{name}': the restored fluid is not healthy: {}",
-                path.display(),
-                e.finding()
-            )
-        })?;
         if let (Some(p), Some(s)) = (model.particles.as_mut(), state.particles) {
             p.restore(s)
                 .with_context(|| format!("{}: section 'header': particles", path.display()))?;

@@ -92,17 +92,18 @@ fn say(text: &str, json: bool) {
 
 /// `conduit scene`.
 pub fn scene(a: &SceneArgs, json: bool) -> Result<Report> {
-    if a.print_default {
+    let ranks = Ranks::world();
+    if a.print_default && ranks.is_root() {
         crate::io::out(crate::scene::DEFAULT_SCENE);
     }
     let scene = match &a.check {
-        Some(path) => Scene::from_file(path)?,
+        Some(path) => ranks.agree(Scene::from_file(path))?,
         // Printing the default scene is the whole job; report it as a passed dry run.
         None if a.print_default => Scene::default(),
         None => bail!("scene: give --print-default or --check FILE"),
     };
-    let run = Run::new(scene)?;
-    if a.check.is_some() {
+    let run = ranks.agree(Run::new(scene))?;
+    if a.check.is_some() && ranks.is_root() {
         say(&summary::describe(&run), json);
     }
     let mut report = summary::report(&run);
@@ -113,11 +114,17 @@ pub fn scene(a: &SceneArgs, json: bool) -> Result<Report> {
 
 /// `conduit run`.
 pub fn run(a: &RunArgs, json: bool) -> Result<Report> {
-    let scene = match &a.scene {
-        Some(path) => Scene::from_file(path)?,
-        None => Scene::default(),
-    };
-    let run = Run::on(scene, Ranks::world())?;
+    run_on(a, json, Ranks::world())
+}
+
+/// `conduit run` on `ranks`: a scene or set-up failure any one rank meets stops every rank
+/// before the first step, with that rank's reason ([`Ranks::agree`]).
+pub fn run_on(a: &RunArgs, json: bool, ranks: Ranks) -> Result<Report> {
+    let scene = ranks.agree(match &a.scene {
+        Some(path) => Scene::from_file(path),
+        None => Ok(Scene::default()),
+    })?;
+    let run = ranks.agree(Run::on(scene, ranks.clone()))?;
     if a.dry_run {
         if run.ranks().is_root() {
             say(&summary::describe(&run), json);
@@ -138,7 +145,13 @@ pub fn run(a: &RunArgs, json: bool) -> Result<Report> {
 
 /// `conduit resume`.
 pub fn resume(a: &ResumeArgs, json: bool) -> Result<Report> {
-    let run = checkpoint::read_on(&a.checkpoint, Ranks::world())?;
+    resume_on(a, json, Ranks::world())
+}
+
+/// `conduit resume` on `ranks`: a checkpoint any one rank cannot read stops every rank with
+/// that rank's reason.
+pub fn resume_on(a: &ResumeArgs, json: bool, ranks: Ranks) -> Result<Report> {
+    let run = checkpoint::read_on(&a.checkpoint, ranks)?;
     let out = a.out.clone().or_else(|| {
         a.checkpoint.parent().map(|p| {
             if p.as_os_str().is_empty() {
@@ -243,10 +256,7 @@ fn finish(mut run: Run, plan: &Plan, json: bool) -> Result<Report> {
             Ok(())
         }
     };
-    if run.ranks().any(prepared.is_err()) {
-        prepared?;
-        bail!("rank 0 refused the output folder");
-    }
+    run.ranks().agree(prepared)?;
     let progress = !plan.options.quiet && root;
     if root {
         if plan.resumed_from.is_some() {

@@ -314,13 +314,9 @@ impl Run {
                 // A resumed run lists only the frames up to its checkpoint.
                 self.write_collections(out)
             };
-            let failed = self
-                .ranks
-                .first_message(written.as_ref().err().map(|e| format!("{e:#}")));
-            if let Some((rank, message)) = failed {
-                written?;
-                bail!("rank {rank} could not write the first fields: {message}");
-            }
+            // Every rank stops with the first failing rank's reason (rank 0 prints it).
+            self.ranks
+                .agree(written.context("could not write the first fields"))?;
         }
         let progress = output::Progress::new(total, self.outcome.steps, options);
         let start = Instant::now();
@@ -395,9 +391,16 @@ impl Run {
                 .first_message(write_error.as_ref().map(|e| format!("{e:#}")));
             if let Some((rank, message)) = failed {
                 // Every rank stops with the first failing rank's reason (rank 0 prints it).
-                if write_error.is_none() || rank != self.ranks.rank() {
-                    write_error = Some(anyhow::anyhow!("rank {rank}: {message}"));
-                }
+                write_error = Some(if self.ranks.count() > 1 {
+                    crate::ranks::Agreed {
+                        rank,
+                        ranks: self.ranks.count(),
+                        message,
+                    }
+                    .into()
+                } else {
+                    write_error.expect("one rank fails only with its own error")
+                });
                 break;
             }
             if stop {
@@ -495,6 +498,25 @@ impl Run {
             }
         }
         bits
+    }
+
+    /// The fluid velocity (m/s) of model `model` in the cell holding `point` (m): None outside
+    /// the conduit, in a covered cell or for a model index out of range (gathered first where
+    /// the fluid is cut across ranks; every rank calls this at the same step).
+    pub fn fluid_velocity(&mut self, model: usize, point: [f64; 2]) -> Option<[f64; 2]> {
+        self.sync_fluids();
+        let (dx, dt) = (self.derived.dx, self.derived.dt);
+        let fluid = &self.models.get(model)?.fluid;
+        let (nx, ny) = fluid.size();
+        let cell = point.map(|v| v / dx);
+        if !(cell[0] >= 0.0 && cell[1] >= 0.0) {
+            return None;
+        }
+        let (x, y) = (cell[0] as usize, cell[1] as usize);
+        if x >= nx || y >= ny || fluid.is_solid(x, y) {
+            return None;
+        }
+        Some(fluid.macroscopic(x, y).1.map(|u| u * dx / dt))
     }
 
     /// The ranks this run's fluids are cut across.

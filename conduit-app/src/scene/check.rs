@@ -1,15 +1,77 @@
-//! The checks of a scene's values that need more than one key: validity limits, and the disks
-//! against the conduit, the fluid and the grid. Errors name the key and the allowed range.
+//! The checks of a scene's values: every number's physical range (used by the scene or not),
+//! validity limits, and the disks against the conduit, the fluid and the grid. Errors name the key
+//! and the allowed range with its unit.
 
 use anyhow::{Result, bail, ensure};
 
 use super::{Conduit, Fluid, ForceModel, MAX_DISKS, MIN_CELLS_PER_RADIUS, Scene};
 
+/// Longest conduit length or height (m): a kilometre, beyond any flume or pipe a 2D lattice
+/// resolves.
+pub const MAX_LENGTH_M: f64 = 1e3;
+/// Largest fluid or particle density (kg/m^3): above every material (osmium, 2.26e4).
+pub const MAX_DENSITY: f64 = 1e5;
+/// Largest kinematic viscosity (m^2/s): ten thousand times glycerol's (1.1e-3).
+pub const MAX_VISCOSITY: f64 = 10.0;
+/// Largest gravity (m/s^2): a hundred g.
+pub const MAX_GRAVITY: f64 = 1e3;
+/// Largest inlet speed (m/s): two thirds of water's speed of sound (1480 m/s); the lattice's
+/// Mach number is set apart by `lattice.lattice_velocity`.
+pub const MAX_SPEED: f64 = 1e3;
+/// Largest power-law exponent n of u ~ distance^(1/n) (1/7 law: n = 7; beyond 100 the profile
+/// is a plug).
+pub const MAX_EXPONENT: f64 = 100.0;
+/// Largest dimensionless coefficient (Coulomb friction, lift and added-mass coefficients, the
+/// TRT magic parameter): an order of magnitude above any published value.
+pub const MAX_COEFFICIENT: f64 = 10.0;
+
+/// A value as a user wrote it: 1e300 in exponent form, not three hundred digits.
+pub(super) fn shown(v: f64) -> String {
+    if v.is_finite() && v != 0.0 && !(1e-4..1e6).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
+/// ` unit`, or nothing for a dimensionless value.
+fn spaced(unit: &str) -> String {
+    if unit.is_empty() {
+        String::new()
+    } else {
+        format!(" {unit}")
+    }
+}
+
+/// `key = v` must be finite and in (0, hi] (`unit` names the unit in the message).
+pub(super) fn positive_up_to(key: &str, v: f64, hi: f64, unit: &str) -> Result<()> {
+    ensure!(
+        v.is_finite() && v > 0.0 && v <= hi,
+        "{key} = {} is out of range: a finite value > 0 and at most {hi}{}",
+        shown(v),
+        spaced(unit)
+    );
+    Ok(())
+}
+
+/// `key = v` must be finite and in [0, hi].
+pub(super) fn non_negative_up_to(key: &str, v: f64, hi: f64, unit: &str) -> Result<()> {
+    ensure!(
+        v.is_finite() && (0.0..=hi).contains(&v),
+        "{key} = {} is out of range: a finite value >= 0 and at most {hi}{}",
+        shown(v),
+        spaced(unit)
+    );
+    Ok(())
+}
+
 /// `key = v` must be finite and > 0 (`unit` names the unit in the message).
 pub(super) fn positive(key: &str, v: f64, unit: &str) -> Result<()> {
     ensure!(
         v.is_finite() && v > 0.0,
-        "{key} = {v} is out of range: a finite value > 0 {unit}"
+        "{key} = {} is out of range: a finite value > 0{}",
+        shown(v),
+        spaced(unit)
     );
     Ok(())
 }
@@ -18,7 +80,9 @@ pub(super) fn positive(key: &str, v: f64, unit: &str) -> Result<()> {
 pub(super) fn non_negative(key: &str, v: f64, unit: &str) -> Result<()> {
     ensure!(
         v.is_finite() && v >= 0.0,
-        "{key} = {v} is out of range: a finite value >= 0 {unit}"
+        "{key} = {} is out of range: a finite value >= 0{}",
+        shown(v),
+        spaced(unit)
     );
     Ok(())
 }
@@ -39,8 +103,10 @@ impl Scene {
             v.max_mach
         );
         ensure!(
-            v.max_particle_speed_ratio.is_finite() && v.max_particle_speed_ratio > 0.0,
-            "validity.max_particle_speed_ratio = {} is out of range: a finite value > 0",
+            v.max_particle_speed_ratio.is_finite()
+                && v.max_particle_speed_ratio > 0.0
+                && v.max_particle_speed_ratio <= 1e3,
+            "validity.max_particle_speed_ratio = {} is out of range: (0, 1e3]",
             v.max_particle_speed_ratio
         );
         let p = &self.particles;
@@ -66,6 +132,27 @@ impl Scene {
 
     pub(super) fn check_particles(&self, c: &Conduit, f: &Fluid, dx: f64) -> Result<()> {
         let p = &self.particles;
+        // The disks' material and contact values are checked with or without disks: a value no
+        // physics allows is refused wherever it is written.
+        positive_up_to("particles.density", p.density, MAX_DENSITY, "kg/m^3")?;
+        ensure!(
+            (0.0..=1.0).contains(&p.restitution),
+            "particles.restitution = {} is out of range: [0, 1]",
+            p.restitution
+        );
+        non_negative_up_to("particles.friction", p.friction, MAX_COEFFICIENT, "")?;
+        non_negative_up_to(
+            "particles.lift_coefficient",
+            p.lift_coefficient,
+            MAX_COEFFICIENT,
+            "",
+        )?;
+        non_negative_up_to(
+            "particles.added_mass_coefficient",
+            p.added_mass_coefficient,
+            MAX_COEFFICIENT,
+            "",
+        )?;
         if p.disk.is_empty() {
             return Ok(());
         }
@@ -85,19 +172,6 @@ impl Scene {
             models.len() == p.force_models.len(),
             "particles.force_models lists a model twice"
         );
-        positive("particles.density", p.density, "kg/m^3")?;
-        ensure!(
-            (0.0..=1.0).contains(&p.restitution),
-            "particles.restitution = {} is out of range: [0, 1]",
-            p.restitution
-        );
-        non_negative("particles.friction", p.friction, "")?;
-        non_negative("particles.lift_coefficient", p.lift_coefficient, "")?;
-        non_negative(
-            "particles.added_mass_coefficient",
-            p.added_mass_coefficient,
-            "",
-        )?;
         if p.force_models.contains(&ForceModel::Resolved) && p.density <= f.density {
             // Light disks need the virtual-mass stabilisation, which the conduit does not set up.
             bail!(

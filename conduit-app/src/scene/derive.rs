@@ -5,7 +5,10 @@ use anyhow::{Result, ensure};
 
 use lbm_core::units::{MACH_LIMIT, Units};
 
-use super::check::{non_negative, positive};
+use super::check::{
+    MAX_COEFFICIENT, MAX_DENSITY, MAX_EXPONENT, MAX_GRAVITY, MAX_LENGTH_M, MAX_SPEED,
+    MAX_VISCOSITY, non_negative, non_negative_up_to, positive, positive_up_to, shown,
+};
 use super::{
     Derived, Fluid, ForceModel, InletProfile, MAX_CELLS, MAX_STEPS, MIN_CELLS_ACROSS, Scene,
 };
@@ -15,15 +18,17 @@ impl Scene {
     /// Checks every value and derives the lattice. Errors name the key and the allowed range.
     pub fn derive(&self) -> Result<Derived> {
         let c = &self.conduit;
-        positive("conduit.length", c.length, "m")?;
-        positive("conduit.height", c.height, "m")?;
+        positive_up_to("conduit.length", c.length, MAX_LENGTH_M, "m")?;
+        positive_up_to("conduit.height", c.height, MAX_LENGTH_M, "m")?;
         let f = &self.fluid;
-        positive("fluid.density", f.density, "kg/m^3")?;
-        positive("fluid.viscosity", f.viscosity, "m^2/s")?;
-        non_negative("fluid.gravity", f.gravity, "m/s^2")?;
+        positive_up_to("fluid.density", f.density, MAX_DENSITY, "kg/m^3")?;
+        positive_up_to("fluid.viscosity", f.viscosity, MAX_VISCOSITY, "m^2/s")?;
+        non_negative_up_to("fluid.gravity", f.gravity, MAX_GRAVITY, "m/s^2")?;
         let i = &self.inlet;
-        positive("inlet.max_velocity", i.max_velocity, "m/s")?;
-        positive("inlet.exponent", i.exponent, "")?;
+        positive_up_to("inlet.max_velocity", i.max_velocity, MAX_SPEED, "m/s")?;
+        // Profile-specific values are checked whatever the profile: a scene that switches
+        // profile later must not carry a value no physics allows.
+        positive_up_to("inlet.exponent", i.exponent, MAX_EXPONENT, "")?;
         non_negative("inlet.ramp_time", i.ramp_time, "s")?;
         if i.profile == InletProfile::BoundaryLayer {
             ensure!(
@@ -32,6 +37,15 @@ impl Scene {
                 i.boundary_layer_thickness,
                 c.height
             );
+        } else {
+            // Unused here, but a value no physics allows is refused all the same; its bound by
+            // the height applies once the profile uses it.
+            positive_up_to(
+                "inlet.boundary_layer_thickness",
+                i.boundary_layer_thickness,
+                MAX_LENGTH_M,
+                "m (checked although only the \"boundary-layer\" profile uses it)",
+            )?;
         }
         let l = &self.lattice;
         ensure!(
@@ -51,11 +65,7 @@ impl Scene {
             "lattice.entropy_limit = {} is out of range: a number > 0 (inf: no limiter)",
             l.entropy_limit
         );
-        ensure!(
-            l.trt_magic.is_finite() && l.trt_magic > 0.0,
-            "lattice.trt_magic = {} is out of range: a finite value > 0",
-            l.trt_magic
-        );
+        positive_up_to("lattice.trt_magic", l.trt_magic, MAX_COEFFICIENT, "")?;
         let units = Units::new(
             c.height,
             l.cells_across as f64,
@@ -103,6 +113,20 @@ impl Scene {
             "run.duration = {} s is out of range: it is {steps_wanted:.3e} steps of dt = {dt:.3e} s, at most {MAX_STEPS:.0e}",
             r.duration
         );
+        // Times past the step counter's range would wrap it: each is held to MAX_STEPS steps.
+        for (key, t) in [
+            ("inlet.ramp_time", i.ramp_time),
+            ("run.trajectory_interval", r.trajectory_interval),
+            ("run.health_interval", r.health_interval),
+            ("run.field_interval", r.field_interval),
+        ] {
+            ensure!(
+                t / dt <= MAX_STEPS,
+                "{key} = {} s is out of range: at most {:.3e} s ({MAX_STEPS:.0e} steps of dt = {dt:.3e} s)",
+                shown(t),
+                MAX_STEPS * dt
+            );
+        }
         let steps = units.steps_for(r.duration).max(1);
         let every = |t: f64| units.steps_for(t).max(1);
         self.check_particles(c, f, dx)?;

@@ -109,12 +109,12 @@ pub fn allowed(path: &str) -> Option<&'static str> {
         out
     };
     Some(match generic.as_str() {
-        "conduit.length" | "conduit.height" => "a finite number > 0 (m)",
-        "fluid.density" | "particles.density" => "a finite number > 0 (kg/m^3)",
-        "fluid.viscosity" => "a finite number > 0 (m^2/s)",
-        "fluid.gravity" => "a finite number >= 0 (m/s^2)",
-        "inlet.exponent" => "a finite number > 0",
-        "inlet.max_velocity" => "a finite number > 0 (m/s)",
+        "conduit.length" | "conduit.height" => "a finite number > 0 and at most 1000 (m)",
+        "fluid.density" | "particles.density" => "a finite number > 0 and at most 1e5 (kg/m^3)",
+        "fluid.viscosity" => "a finite number > 0 and at most 10 (m^2/s)",
+        "fluid.gravity" => "a finite number >= 0 and at most 1000 (m/s^2)",
+        "inlet.exponent" => "a finite number > 0 and at most 100",
+        "inlet.max_velocity" => "a finite number > 0 and at most 1000 (m/s)",
         "inlet.boundary_layer_thickness" => "a number in (0, conduit.height] (m)",
         "inlet.ramp_time" => "a finite number >= 0 (s)",
         "inlet.profile" => "one of \"power-law\", \"boundary-layer\", \"uniform\", \"parabolic\"",
@@ -125,7 +125,7 @@ pub fn allowed(path: &str) -> Option<&'static str> {
         "lattice.operator" => "one of \"bgk\", \"trt\", \"entropic\", \"kbc\"",
         "lattice.entropic_threshold" => "a finite number >= 0",
         "lattice.entropy_limit" => "a number > 0 (inf: no limiter)",
-        "lattice.trt_magic" => "a finite number > 0",
+        "lattice.trt_magic" => "a finite number > 0 and at most 10",
         "lattice.streaming" => "one of \"auto\", \"two-lattice\", \"in-place\"",
         "run.duration" | "run.trajectory_interval" | "run.health_interval" => {
             "a finite number > 0 (s)"
@@ -136,8 +136,21 @@ pub fn allowed(path: &str) -> Option<&'static str> {
         "particles.restitution" => "a number in [0, 1]",
         "particles.friction"
         | "particles.lift_coefficient"
-        | "particles.added_mass_coefficient" => "a finite number >= 0",
+        | "particles.added_mass_coefficient" => "a finite number >= 0 and at most 10",
         "particles.exchange" => "one of \"galilean-invariant\", \"ladd\"",
+        "particles.release_time" => "a number in [0, run.duration] (s)",
+        "particles.contact_gap_cells" => "a number in [0, 4] (cells)",
+        "particles.seal_cells" => "a number in [0, 2] (cells)",
+        "particles.lubrication_cutoff_cells" => "a number in (0, 4] (cells)",
+        "particles.lubrication" | "particles.repulsion" => "true or false",
+        "particles.hold" => "one of \"fixed\", \"carried\"",
+        "particles.coupling" => "one of \"momentum-exchange\", \"immersed-boundary\"",
+        "particles.immersed_inner_fluid" => "one of \"lagged\", \"integrated\", \"rigid\"",
+        "particles.refill" => "one of \"equilibrium\", \"non-equilibrium\"",
+        "particles.surface" => "one of \"interpolated\", \"halfway\", \"grad\"",
+        "particles.lift_velocity" => "one of \"streamwise\", \"magnitude\"",
+        "validity.max_density_deviation" | "validity.max_mach" => "a number in (0, 1]",
+        "validity.max_particle_speed_ratio" => "a number in (0, 1e3]",
         "particles.drag_law" => "one of \"cylinder\", \"sphere\"",
         "particles.disk" => "an array of tables [[particles.disk]] with x, y and radius (m)",
         "particles.disk[].x" | "particles.disk[].y" | "particles.disk[].radius" => {

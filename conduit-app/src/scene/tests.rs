@@ -117,3 +117,137 @@ fn mach_too_high_is_refused_with_the_limit() {
     let e = error_of("[lattice]\nlattice_velocity = 0.18\n");
     assert!(e.contains("Mach"), "{e}");
 }
+
+/// Every numeric leaf of the printed default scene, by its full key path
+/// (`particles.disk[2].radius`).
+fn numeric_keys(value: &toml::Value, path: &str, out: &mut Vec<String>) {
+    match value {
+        toml::Value::Table(t) => {
+            for (k, v) in t {
+                let p = if path.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{path}.{k}")
+                };
+                numeric_keys(v, &p, out);
+            }
+        }
+        toml::Value::Array(items) => {
+            for (k, v) in items.iter().enumerate() {
+                numeric_keys(v, &format!("{path}[{k}]"), out);
+            }
+        }
+        toml::Value::Float(_) | toml::Value::Integer(_) => out.push(path.to_string()),
+        _ => {}
+    }
+}
+
+/// The default scene with the value at `path` replaced.
+fn with_value(path: &str, new: f64) -> String {
+    fn slot<'a>(v: &'a mut toml::Value, path: &str) -> &'a mut toml::Value {
+        let (head, rest) = match path.find(['.', '[']) {
+            Some(0) if path.starts_with('[') => {
+                let close = path.find(']').unwrap();
+                let k: usize = path[1..close].parse().unwrap();
+                let rest = path[close + 1..].trim_start_matches('.');
+                let item = &mut v.as_array_mut().unwrap()[k];
+                return if rest.is_empty() {
+                    item
+                } else {
+                    slot(item, rest)
+                };
+            }
+            Some(cut) => (&path[..cut], path[cut..].trim_start_matches('.')),
+            None => (path, ""),
+        };
+        let next = v.get_mut(head).unwrap();
+        if rest.is_empty() {
+            next
+        } else {
+            slot(next, rest)
+        }
+    }
+    let mut doc: toml::Value = toml::from_str(DEFAULT_SCENE).unwrap();
+    *slot(&mut doc, path) = toml::Value::Float(new);
+    toml::to_string(&doc).unwrap()
+}
+
+/// Issue 45: every numeric key of the printed default scene, set to NaN, +inf or -inf, is
+/// refused by the checks a dry run makes, naming the key (`lattice.entropy_limit = inf` is the
+/// one documented infinity: no limiter).
+#[test]
+fn every_numeric_key_refuses_nan_and_infinities_by_name() {
+    let default: toml::Value = toml::from_str(DEFAULT_SCENE).unwrap();
+    let mut keys = Vec::new();
+    numeric_keys(&default, "", &mut keys);
+    assert!(keys.len() > 40, "{} numeric keys: {keys:?}", keys.len());
+    for key in &keys {
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            if key == "lattice.entropy_limit" && bad == f64::INFINITY {
+                assert!(Scene::from_toml(&with_value(key, bad)).is_ok());
+                continue;
+            }
+            let e = match Scene::from_toml(&with_value(key, bad)) {
+                Ok(_) => panic!("{key} = {bad} was accepted"),
+                Err(e) => format!("{e:#}"),
+            };
+            assert!(e.contains(key.as_str()), "{key} = {bad}: {e}");
+        }
+    }
+}
+
+/// Issue 45: values that no physics allows are refused with the key, the range and its unit,
+/// also where the scene does not use the key.
+#[test]
+fn values_no_physics_allows_are_refused_with_their_range() {
+    for (text, key, range) in [
+        (
+            "[inlet]\nboundary_layer_thickness = nan\n",
+            "inlet.boundary_layer_thickness",
+            " m",
+        ),
+        (
+            "[inlet]\nboundary_layer_thickness = -1.0\n",
+            "inlet.boundary_layer_thickness",
+            " m",
+        ),
+        (
+            "[inlet]\nprofile = \"boundary-layer\"\nboundary_layer_thickness = 0.06\n",
+            "inlet.boundary_layer_thickness",
+            "conduit.height = 0.05] m",
+        ),
+        ("[fluid]\nviscosity = 1e300\n", "fluid.viscosity", "m^2/s"),
+        (
+            "[particles]\ndensity = 1e300\n",
+            "particles.density",
+            "kg/m^3",
+        ),
+        (
+            "[particles]\ndensity = 1e300\ndisk = []\n",
+            "particles.density",
+            "kg/m^3",
+        ),
+        (
+            "[inlet]\nexponent = 1e300\n",
+            "inlet.exponent",
+            "at most 100",
+        ),
+        (
+            "[lattice]\ntrt_magic = 1e300\n",
+            "lattice.trt_magic",
+            "at most 10 (line 2)",
+        ),
+        ("[fluid]\ngravity = 1e300\n", "fluid.gravity", "m/s^2"),
+        (
+            "[run]\nfield_interval = 1e300\n",
+            "run.field_interval",
+            "steps",
+        ),
+    ] {
+        let e = format!("{:#}", Scene::from_toml(text).unwrap_err());
+        assert!(e.contains(key) && e.contains(range), "{text}: {e}");
+        assert!(e.contains("line "), "{text}: {e}");
+        // A huge value is written as a number, not 300 digits.
+        assert!(e.len() < 400, "{text}: {e}");
+    }
+}

@@ -772,8 +772,7 @@ fn immersed_boundary_runs_valid_and_resumes_bit_for_bit() {
     let trajectories = std::fs::read_to_string(whole.join("trajectories.csv")).unwrap();
     let last: Vec<&str> = trajectories
         .lines()
-        .filter(|l| l.starts_with("resolved,0,"))
-        .next_back()
+        .rfind(|l| l.starts_with("resolved,0,"))
         .unwrap()
         .split(',')
         .collect();

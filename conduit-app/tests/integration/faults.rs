@@ -194,7 +194,9 @@ fn scene_messages_name_the_responsible_key_and_its_line() {
 #[test]
 fn runs_of_years_need_allow_long() {
     let dir = tmp("long");
-    let scene = default_with(&dir, "inlet", "max_velocity", "1e6");
+    // A day of simulated time at the default grid's dt of 83 us: 1.2e9 steps of the bare
+    // channel (no disks: no trajectory to hold in memory).
+    let scene = write_scene(&dir, "[run]\nduration = 1e5\n[particles]\ndisk = []\n");
     refused(
         &conduit(&["run", &scene]),
         &["--allow-long", "estimated wall time"],

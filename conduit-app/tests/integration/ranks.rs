@@ -663,3 +663,127 @@ fn the_bare_channel_on_ranks_is_the_one_rank_channel() {
         assert!(result == one, "rank {rank} differs");
     }
 }
+
+/// Issue 45: a refusal that only a rank other than 0 meets before the first step (its own scene
+/// file missing or out of range, its own checkpoint unreadable) stops every rank with an error,
+/// each naming that rank and its reason, so that rank 0 prints it (`conduit` exits 2 on every
+/// rank; the others stay silent about an agreed refusal).
+#[test]
+fn a_refusal_only_a_non_root_rank_meets_stops_every_rank_with_its_reason() {
+    use conduit_app::ranks::is_agreed;
+    use conduit_app::run::command::{ResumeArgs, RunArgs, RunOptions, resume_on, run_on};
+    let tmp = std::env::temp_dir().join(format!("conduit-ranks-refusal-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&tmp);
+    std::fs::create_dir_all(&tmp).unwrap();
+    let good = tmp.join("good.toml");
+    std::fs::write(&good, "[run]\nduration = 0.06\n").unwrap();
+    let bad_value = tmp.join("bad.toml");
+    std::fs::write(
+        &bad_value,
+        "[run]\nduration = 0.01\n[fluid]\nviscosity = nan\n",
+    )
+    .unwrap();
+    let not_a_checkpoint = tmp.join("broken.ckpt");
+    std::fs::write(&not_a_checkpoint, "not a checkpoint\n").unwrap();
+    let options = RunOptions {
+        checkpoint_every: None,
+        quiet: true,
+        overwrite: false,
+        keep_checkpoints: 0,
+        allow_long: false,
+    };
+    let run_args = |scene: std::path::PathBuf| RunArgs {
+        scene: Some(scene),
+        out: None,
+        dry_run: true,
+        run: options.clone(),
+    };
+    // (what rank 1 alone is given, what its reason says)
+    let cases = [
+        (tmp.join("missing.toml"), "cannot read the scene file"),
+        (bad_value.clone(), "fluid.viscosity"),
+    ];
+    for (rank_one_scene, reason) in &cases {
+        let results = on_ranks(3, |ranks| {
+            let scene = if ranks.rank() == 1 {
+                rank_one_scene.clone()
+            } else {
+                good.clone()
+            };
+            run_on(&run_args(scene), false, ranks)
+                .map(|_| ())
+                .map_err(|e| (format!("{e:#}"), is_agreed(&e)))
+        });
+        for (rank, result) in results.into_iter().enumerate() {
+            let (message, agreed) = result.expect_err("every rank refuses");
+            assert!(
+                message.contains("rank 1: ") && message.contains(reason) && agreed,
+                "rank {rank}: {message}"
+            );
+        }
+    }
+    // All ranks given the good scene run their dry run.
+    for result in on_ranks(2, |ranks| {
+        run_on(&run_args(good.clone()), false, ranks).map(|_| ())
+    }) {
+        result.unwrap();
+    }
+    // A checkpoint only rank 2 cannot read.
+    let missing_checkpoint = tmp.join("missing.ckpt");
+    let results = on_ranks(3, |ranks| {
+        let checkpoint = match ranks.rank() {
+            2 => not_a_checkpoint.clone(),
+            _ => missing_checkpoint.clone(),
+        };
+        let args = ResumeArgs {
+            checkpoint,
+            out: Some(tmp.clone()),
+            run: options.clone(),
+        };
+        resume_on(&args, false, ranks)
+            .map(|_| ())
+            .map_err(|e| format!("{e:#}"))
+    });
+    for (rank, result) in results.into_iter().enumerate() {
+        // The first failing rank in rank order is reported: rank 0 here.
+        let message = result.expect_err("every rank refuses");
+        assert!(
+            message.contains("cannot open the checkpoint") && !message.contains("rank 2"),
+            "rank {rank}: {message}"
+        );
+    }
+    // Ranks 0 and 1 read a valid checkpoint of the good scene; rank 2 is given a broken file.
+    let valid = tmp.join("valid.ckpt");
+    let scene = conduit_app::scene::Scene::from_file(&good).unwrap();
+    conduit_app::run::checkpoint::write(&conduit_app::run::Run::new(scene).unwrap(), &valid)
+        .unwrap();
+    let results = on_ranks(3, |ranks| {
+        let checkpoint = if ranks.rank() == 2 {
+            not_a_checkpoint.clone()
+        } else {
+            valid.clone()
+        };
+        let args = ResumeArgs {
+            checkpoint,
+            out: Some(tmp.join("resumed")),
+            run: options.clone(),
+        };
+        resume_on(&args, false, ranks)
+            .map(|_| ())
+            .map_err(|e| (format!("{e:#}"), is_agreed(&e)))
+    });
+    for (rank, result) in results.into_iter().enumerate() {
+        let (message, agreed) = result.expect_err("every rank refuses");
+        assert!(
+            message.contains("rank 2: ")
+                && message.contains("is not a conduit checkpoint")
+                && agreed,
+            "rank {rank}: {message}"
+        );
+    }
+    assert!(
+        !tmp.join("resumed").exists(),
+        "nothing is written when a rank refuses"
+    );
+    let _ = std::fs::remove_dir_all(&tmp);
+}
