@@ -222,7 +222,9 @@ pub struct FluidScan {
 }
 
 /// The fluid cells of gaps the grid does not resolve: cells whose centre lies within `cutoff`
-/// of a disk's surface and within `cutoff` of another disk or a wall. Row major, `nx` x `ny`.
+/// of a disk's surface, on either side (an immersed boundary keeps fluid inside its disks; a
+/// momentum-exchange disk covers its inside), and within `cutoff` of another disk or a wall.
+/// Row major, `nx` x `ny`.
 /// There the lubrication correction supplies the squeeze force, and the few trapped cells'
 /// density is no incompressible solution whatever the operator.
 pub fn unresolved_gaps(
@@ -246,7 +248,7 @@ pub fn unresolved_gaps(
             for x in x0..x1 {
                 let p = [x as f64 + 0.5, y as f64 + 0.5];
                 let own = (p[0] - d.center[0]).hypot(p[1] - d.center[1]) - d.radius;
-                if !(0.0..cutoff).contains(&own) {
+                if !(-cutoff..cutoff).contains(&own) {
                     continue;
                 }
                 let near_wall = walls.iter().any(|w| w.distance(p) < cutoff);
@@ -532,5 +534,31 @@ impl FlowField for Sampled<'_> {
         } else {
             self.0.macroscopic(x, y).1
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A disk 0.5 cell above the bed: the cells of the gap under it, and those inside it within
+    /// the cut-off of the bed (an immersed boundary keeps fluid there), are unresolved; cells
+    /// inside it away from the bed, and fluid away from both, are not.
+    #[test]
+    fn the_gap_under_a_disk_includes_its_inside_near_the_bed() {
+        let (nx, ny) = (40, 20);
+        let disk = Disk::at_rest([20.0, 4.5], 4.0, 2.5);
+        let mask = unresolved_gaps(nx, ny, &[disk], &crate::run::build::walls(nx, ny), 2.0);
+        let gap = |x: usize, y: usize| mask[y * nx + x];
+        // Centre (20.5, 0.5): 0.03 cells outside the surface, 0.5 from the bed.
+        assert!(gap(20, 0));
+        // Centre (20.5, 1.5): 1.0 cell inside the surface, 1.5 from the bed.
+        assert!(gap(20, 1));
+        // Centre (20.5, 4.5): 4 cells inside, 4.5 from the bed.
+        assert!(!gap(20, 4));
+        // Centre (20.5, 10.5): 2 cells outside the surface.
+        assert!(!gap(20, 10));
+        // Centre (30.5, 0.5): by the bed, 6 cells from the disk.
+        assert!(!gap(30, 0));
     }
 }

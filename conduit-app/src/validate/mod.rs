@@ -3,6 +3,7 @@
 pub mod cavity;
 pub mod couette;
 pub mod cylinder;
+pub mod galilean;
 mod ghia;
 pub mod particles;
 pub mod plot;
@@ -61,6 +62,9 @@ cases! {
     Sedimentation(particles::SedimentationArgs => particles::sedimentation_command),
     /// Two disks: drafting, kissing and tumbling.
     Dkt(particles::DktArgs => particles::dkt_command),
+    /// One sand disk falling through still water and through a uniform stream: the same fall
+    /// in the disk's frame, for each resolved coupling.
+    Galilean(galilean::Args => galilean::execute),
 }
 
 /// How often (in steps) the validation runs check numerical health.

@@ -65,3 +65,27 @@ fn slow_settling_between_walls_matches_faxens_drag() {
     assert!(report.error["settled_fraction"] > 0.5);
     assert!(report.passed, "{:?}", report.error);
 }
+
+/// The Galilean pair (issue 44): with the immersed boundary the sand disk carried by a uniform
+/// stream turns no more than the same disk falling through still water, plus 2 rad/s, at the
+/// default scene's 50 cells across (measured +0.41 rad/s; momentum exchange +22.5). Galilean
+/// invariance makes the two falls the same flow in the disk's frame, so any excess is a
+/// numerical error of the coupling.
+#[test]
+fn an_immersed_disk_turns_alike_in_still_water_and_in_a_stream() {
+    use conduit_app::scene::SceneCoupling;
+    use conduit_app::validate::galilean;
+    let p = galilean::pair(50, SceneCoupling::ImmersedBoundary, 0.2).unwrap();
+    assert!(
+        p.still.failure.is_none() && p.uniform.failure.is_none(),
+        "{p:?}"
+    );
+    assert!(
+        p.turning_excess_rad_s <= galilean::TURNING_EXCESS_RAD_S,
+        "turning excess {} rad/s",
+        p.turning_excess_rad_s
+    );
+    // Both falls were judged over the same sizeable window: the disk settled through most of
+    // the conduit's lower half.
+    assert!(p.still.settling_speed_m_s > 0.15, "{p:?}");
+}
