@@ -38,7 +38,8 @@ impl Shape {
 }
 
 /// A velocity profile normal to a side: `peak * shape(s)`, ramped from zero over `ramp_steps`
-/// with (1 - cos(pi t / T)) / 2 so that the start causes no pressure shock.
+/// with (1 - cos(pi t / T)) / 2 so that the start causes no pressure shock, and optionally
+/// pulsed as one half sine sin(pi t / T_p) over `pulse_steps` (zero after it).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Profile {
     /// Shape across the side.
@@ -47,6 +48,9 @@ pub struct Profile {
     pub peak: f64,
     /// Steps of the smooth start (0: full velocity at once).
     pub ramp_steps: u64,
+    /// Steps of a half-sine pulse from rest to the peak and back to rest (0: steady), the
+    /// inflow of Schaefer & Turek's time-dependent case 2D-3.
+    pub pulse_steps: u64,
 }
 
 impl Profile {
@@ -56,6 +60,25 @@ impl Profile {
             shape,
             peak,
             ramp_steps: 0,
+            pulse_steps: 0,
+        }
+    }
+
+    /// The same profile as one half-sine pulse over `steps` steps: peak sin(pi t / steps),
+    /// then at rest.
+    pub fn pulsed(mut self, steps: u64) -> Self {
+        self.pulse_steps = steps;
+        self
+    }
+
+    /// Pulse factor in [0, 1] at time step `time` (1 without a pulse).
+    pub fn pulse(&self, time: u64) -> f64 {
+        if self.pulse_steps == 0 {
+            1.0
+        } else if time >= self.pulse_steps {
+            0.0
+        } else {
+            (std::f64::consts::PI * time as f64 / self.pulse_steps as f64).sin()
         }
     }
 
@@ -79,15 +102,27 @@ impl Profile {
         self.scale(time) * self.shape.at(s, height)
     }
 
-    /// The factor of the shape at time step `time`: the peak, ramped.
+    /// The factor of the shape at time step `time`: the peak, ramped and pulsed.
     pub fn scale(&self, time: u64) -> f64 {
-        self.peak * self.ramp(time)
+        self.peak * self.ramp(time) * self.pulse(time)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The half-sine pulse starts and ends at rest and peaks half way.
+    #[test]
+    fn a_pulse_rises_to_the_peak_half_way_and_returns_to_rest() {
+        let p = Profile::new(Shape::Uniform, 0.1).pulsed(800);
+        assert_eq!(p.scale(0), 0.0);
+        assert!((p.scale(400) - 0.1).abs() < 1e-15);
+        assert!((p.scale(200) - 0.1 * std::f64::consts::FRAC_1_SQRT_2).abs() < 1e-15);
+        assert_eq!(p.scale(800), 0.0);
+        assert_eq!(p.scale(5000), 0.0);
+        assert_eq!(Profile::new(Shape::Uniform, 0.1).scale(5000), 0.1);
+    }
 
     #[test]
     fn shapes_peak_where_documented() {

@@ -1,5 +1,5 @@
-//! Flow past a cylinder in a channel: Schaefer & Turek (1996), cases 2D-1 (steady, Re 20) and
-//! 2D-2 (periodic, Re 100).
+//! Flow past a cylinder in a channel: Schaefer & Turek (1996), cases 2D-1 (steady, Re 20),
+//! 2D-2 (periodic, Re 100) and 2D-3 (the inflow one half sine over 8 s from rest, Re 0-100-0).
 //!
 //! Channel 2.2 x 0.41, cylinder D = 0.1 centred at (0.2, 0.2), D = n cells (so the channel is
 //! 22 n x round(4.1 n) cells, exactly 4.1 n for n a multiple of 10). Parabolic Zou-He inlet ramped
@@ -28,6 +28,16 @@ use crate::report::Report;
 
 /// Reference cited in the report.
 pub const REFERENCE: &str = "Schaefer & Turek (1996), Notes Numer. Fluid Mech. 52:547-566, cases 2D-1 and 2D-2 (bounds as in refdata/schaefer_turek_1996_2d1.csv)";
+/// Reference cited by case 2D-3.
+pub const REFERENCE_2D3: &str = "Schaefer & Turek (1996), Notes Numer. Fluid Mech. 52:547-566, case 2D-3 (bounds: cD max 2.93-2.97, cL max 0.47-0.49, dp(8 s) -0.12 to -0.11); reference values John (2004), Int. J. Numer. Meth. Fluids 44:777-788: cD max 2.950921575 at t = 3.93625 s, cL max 0.47795 at t = 5.693125 s, dp(8 s) = -0.1116";
+/// Schaefer & Turek's bounds of case 2D-3: cD max, cL max, dp at t = 8 s.
+pub const BOUNDS_2D3: [(&str, f64, f64); 3] = [
+    ("cd_max", 2.93, 2.97),
+    ("cl_max", 0.47, 0.49),
+    ("dp_end", -0.12, -0.11),
+];
+/// Length of case 2D-3's pulse, and of the run (s).
+pub const PULSE_SECONDS: f64 = 8.0;
 /// Default peak inlet velocity, lattice units (Ma 0.05). The compressibility error of the drag
 /// grows like Ma^2: measured at n = 20 with interpolated walls, cD = 5.733 at 0.075 and 5.670 at
 /// 0.05, i.e. about 5.62 + 20 u^2.
@@ -46,6 +56,10 @@ pub enum CylinderCase {
     /// Periodic vortex shedding, Re 100 (U_max = 1.5).
     #[value(name = "2d-2")]
     Periodic,
+    /// The inflow U_max(t) = 1.5 sin(pi t / 8) over 8 s from rest: Re 0-100-0, shedding from
+    /// about t = 4 s.
+    #[value(name = "2d-3")]
+    Unsteady,
 }
 
 impl CylinderCase {
@@ -53,14 +67,22 @@ impl CylinderCase {
     pub fn reynolds(self) -> f64 {
         match self {
             CylinderCase::Steady => 20.0,
-            CylinderCase::Periodic => 100.0,
+            CylinderCase::Periodic | CylinderCase::Unsteady => 100.0,
         }
     }
     /// Peak inflow velocity in the paper's units.
     pub fn physical_peak(self) -> f64 {
         match self {
             CylinderCase::Steady => 0.3,
-            CylinderCase::Periodic => 1.5,
+            CylinderCase::Periodic | CylinderCase::Unsteady => 1.5,
+        }
+    }
+    /// The case's name in reports (`cylinder-2d-1`, ...).
+    pub fn case_name(self) -> &'static str {
+        match self {
+            CylinderCase::Steady => "cylinder-2d-1",
+            CylinderCase::Periodic => "cylinder-2d-2",
+            CylinderCase::Unsteady => "cylinder-2d-3",
         }
     }
 }
@@ -85,7 +107,7 @@ pub struct Cylinder {
     pub wall: WallRule,
     /// Peak inlet velocity, lattice units.
     pub u_peak: f64,
-    /// Where 2D-2 writes its force history (`force_history.csv`, `forces.png`).
+    /// Where 2D-2 and 2D-3 write their force history (`force_history.csv`, `forces.png`).
     pub out: Option<std::path::PathBuf>,
 }
 
@@ -118,13 +140,18 @@ impl Job for Cylinder {
         let u_peak = self.u_peak;
         let u_mean = 2.0 / 3.0 * u_peak;
         let flow_through = (4.0 * n as f64 / u_mean) as u64;
+        // Physical time T = steps * dt with dt = dx u_peak / U_max, dx = 0.1 / n.
+        let steps_per_second = self.case.physical_peak() / u_peak * n as f64 / 0.1;
+        let inflow = match self.case {
+            // 2D-3 starts from rest: the pulse is its ramp.
+            CylinderCase::Unsteady => Profile::new(Shape::Parabolic, u_peak)
+                .pulsed((PULSE_SECONDS * steps_per_second).round() as u64),
+            _ => Profile::new(Shape::Parabolic, u_peak).ramped(flow_through),
+        };
         let sides = DomainSides::periodic()
             .with_wall(Face::YMin, [T::zero(); 3])
             .with_wall(Face::YMax, [T::zero(); 3])
-            .with(
-                Face::XMin,
-                Side::Velocity(Profile::new(Shape::Parabolic, u_peak).ramped(flow_through)),
-            )
+            .with(Face::XMin, Side::Velocity(inflow))
             .with(Face::XMax, Side::Pressure(T::one()));
         let sim = Simulation::new(grid, collision)
             .with_kernel(self.kernel)
@@ -157,13 +184,13 @@ impl Job for Cylinder {
             (rho(front) - rho(back)) / 3.0 * scale
         };
         let mut report = blank_report(
-            match self.case {
-                CylinderCase::Steady => "cylinder-2d-1",
-                CylinderCase::Periodic => "cylinder-2d-2",
-            },
+            self.case.case_name(),
             "d2q9",
             n,
-            REFERENCE,
+            match self.case {
+                CylinderCase::Unsteady => REFERENCE_2D3,
+                _ => REFERENCE,
+            },
         );
         let tau = sim.collision().relaxation_time().f64();
         let mut details = json!({
@@ -198,9 +225,53 @@ impl Job for Cylinder {
                     json!({ "cd": [5.57, 5.59], "cl": [0.0104, 0.0110], "dp": [0.1172, 0.1176] });
                 details["health_failure"] = steady.failure.into();
             }
+            CylinderCase::Unsteady => {
+                // The coefficients are referred to the largest mean inflow, 1 (as u_mean here).
+                let total = (PULSE_SECONDS * steps_per_second).round() as u64;
+                let mut history: Vec<(u64, f64, f64)> = Vec::with_capacity(total as usize);
+                let start = std::time::Instant::now();
+                let mut failure = None;
+                for step in 0..total {
+                    sim.step();
+                    if step % 50 == 0
+                        && let Err(e) =
+                            sim.health_fluid(lbm_core::health::DEFAULT_MACH_LIMIT, &flags)
+                    {
+                        failure = Some(super::failure_json(&e, sim.collision().name()));
+                        break;
+                    }
+                    let c = coefficients(&sim);
+                    history.push((sim.time(), c[0], c[1]));
+                }
+                report.wall_seconds = start.elapsed().as_secs_f64();
+                report.steps = sim.time();
+                report.stable = failure.is_none();
+                let largest = |k: usize| {
+                    history
+                        .iter()
+                        .map(|h| (if k == 0 { h.1 } else { h.2 }, h.0))
+                        .fold((f64::NEG_INFINITY, 0), |a, b| if b.0 > a.0 { b } else { a })
+                };
+                let (cd_max, cd_step) = largest(0);
+                let (cl_max, cl_step) = largest(1);
+                let dp_end = if report.stable { dp(&sim) } else { f64::NAN };
+                report.error.insert("cd_max".into(), cd_max);
+                report.error.insert("cl_max".into(), cl_max);
+                report.error.insert("dp_end".into(), dp_end);
+                for (key, lo, hi) in BOUNDS_2D3 {
+                    report.tolerance.insert(format!("{key}_min"), lo);
+                    report.tolerance.insert(format!("{key}_max"), hi);
+                }
+                details["published_bounds"] = json!({ "cd_max": [2.93, 2.97], "cl_max": [0.47, 0.49], "dp_end": [-0.12, -0.11] });
+                details["reference_values"] = json!({ "cd_max": 2.950921575, "cd_max_time_s": 3.93625, "cl_max": 0.47795, "cl_max_time_s": 5.693125, "dp_end": -0.1116 });
+                details["cd_max_time_s"] = (cd_step as f64 / steps_per_second).into();
+                details["cl_max_time_s"] = (cl_step as f64 / steps_per_second).into();
+                if let Some(dir) = &self.out {
+                    write_history(dir, self.case, &history, steps_per_second, report.stable)?;
+                }
+                details["health_failure"] = failure.into();
+            }
             CylinderCase::Periodic => {
-                // Physical time T = steps * dt with dt = dx u_peak / U_max, dx = 0.1 / n.
-                let steps_per_second = self.case.physical_peak() / u_peak * n as f64 / 0.1;
                 let total = (16.0 * steps_per_second) as u64;
                 let measure_from = (8.0 * steps_per_second) as u64;
                 let mut history: Vec<(u64, f64, f64)> = Vec::new();
@@ -253,7 +324,7 @@ impl Job for Cylinder {
                 details["published_bounds"] = json!({ "cd_max": [3.22, 3.24], "cl_max": [0.99, 1.01], "strouhal": [0.295, 0.305] });
                 details["lift_periods_measured"] = (crossings.len().saturating_sub(1)).into();
                 if let Some(dir) = &self.out {
-                    write_history(dir, &history, steps_per_second, report.stable)?;
+                    write_history(dir, self.case, &history, steps_per_second, report.stable)?;
                 }
                 details["health_failure"] = failure.into();
             }
@@ -295,8 +366,9 @@ pub struct Args {
     /// Operator options.
     #[command(flatten)]
     pub op: OperatorArgs,
-    /// 2D-2: write the drag and lift history over the measured half (`force_history.csv`) and
-    /// its plot against the published bounds (`forces.png`) here.
+    /// 2D-2 and 2D-3: write the drag and lift history (2D-2: over the measured half; 2D-3:
+    /// the whole pulse) to `force_history.csv` and its plot against the published bounds to
+    /// `forces.png` here.
     #[arg(long)]
     pub out: Option<std::path::PathBuf>,
 }
@@ -318,6 +390,7 @@ impl Default for Args {
 /// Schaefer & Turek's bounds on the largest drag and lift.
 fn write_history(
     dir: &std::path::Path,
+    case: CylinderCase,
     history: &[(u64, f64, f64)],
     steps_per_second: f64,
     stable: bool,
@@ -363,23 +436,35 @@ fn write_history(
     } else {
         "lbm-rs (diverged)"
     };
+    let (title, cd_bound, cl_bound) = match case {
+        CylinderCase::Unsteady => (
+            "Schaefer & Turek 2D-3 (Re 0-100-0): drag and lift on the cylinder",
+            ("published cD max, 2.93-2.97 (midpoint)", 2.95),
+            ("published cL max, 0.47-0.49 (midpoint)", 0.48),
+        ),
+        _ => (
+            "Schaefer & Turek 2D-2 (Re 100): drag and lift on the cylinder",
+            ("published cD max, 3.22-3.24 (midpoint)", 3.23),
+            ("published cL max, 0.99-1.01 (midpoint)", 1.0),
+        ),
+    };
     super::plot::draw(
         &dir.join("forces.png"),
-        "Schaefer & Turek 2D-2 (Re 100): drag and lift on the cylinder",
+        title,
         &[
             Panel {
                 title: "drag coefficient".into(),
                 x_label: "time (s)".into(),
                 y_label: "cD (-)".into(),
                 lines: vec![Series::new(ours, series(0))],
-                markers: vec![bound("published cD max, 3.22-3.24 (midpoint)", 3.23)],
+                markers: vec![bound(cd_bound.0, cd_bound.1)],
             },
             Panel {
                 title: "lift coefficient".into(),
                 x_label: "time (s)".into(),
                 y_label: "cL (-)".into(),
                 lines: vec![Series::new(ours, series(1))],
-                markers: vec![bound("published cL max, 0.99-1.01 (midpoint)", 1.0)],
+                markers: vec![bound(cl_bound.0, cl_bound.1)],
             },
         ],
     )
@@ -402,9 +487,10 @@ pub fn execute(a: &Args) -> Result<Report> {
             a.u_peak
         );
     }
-    // 2D-2's default operator is TRT: BGK diverges at the inlet's lower corner (see --operator).
+    // 2D-2's and 2D-3's default operator is TRT: BGK diverges at the inlet's lower corner (see
+    // --operator).
     let op = match a.case {
-        CylinderCase::Periodic => a.op.with_default(OperatorArg::Trt),
+        CylinderCase::Periodic | CylinderCase::Unsteady => a.op.with_default(OperatorArg::Trt),
         CylinderCase::Steady => a.op.clone(),
     };
     let tau = tau_for(a.case, a.n, a.u_peak);

@@ -124,6 +124,57 @@ fn cylinder_2d2_passes_with_its_defaults() {
     assert!((cl - 1.0).abs() < 0.03, "cL max {cl}");
 }
 
+/// Schaefer & Turek (1996) case 2D-3 (the inflow one half sine over 8 s) with the command's
+/// defaults at 10 and 20 cells per diameter converges towards John's (2004, Int. J. Numer. Meth.
+/// Fluids 44:777) reference values cD max 2.950921575, cL max 0.47795 and dp(8 s) -0.1116: each
+/// error falls at least by half when the grid is halved (at least first order; measured 2.2x,
+/// 10x and 3.3x), and the times of the largest drag and lift lie within 0.2 s of 3.936 s and
+/// 5.693 s at 20 cells (measured 3.83 s and 5.73 s).
+#[test]
+fn cylinder_2d3_converges_towards_johns_reference() {
+    use conduit_app::validate::cylinder::{self, CylinderCase};
+    let run = |n: usize| {
+        let report = cylinder::execute(&cylinder::Args {
+            case: CylinderCase::Unsteady,
+            n,
+            ..cylinder::Args::default()
+        })
+        .unwrap();
+        assert!(
+            report.stable,
+            "n = {n}: {:?}",
+            report.details["health_failure"]
+        );
+        report
+    };
+    let (coarse, fine) = (run(10), run(20));
+    for (key, reference) in [
+        ("cd_max", 2.950921575),
+        ("cl_max", 0.47795),
+        ("dp_end", -0.1116),
+    ] {
+        let (e10, e20) = (
+            (coarse.error[key] - reference).abs(),
+            (fine.error[key] - reference).abs(),
+        );
+        assert!(
+            e20 <= 0.5 * e10,
+            "{key}: error {e10} at 10 cells, {e20} at 20"
+        );
+    }
+    let at = |key: &str| fine.details[key].as_f64().unwrap();
+    assert!(
+        (at("cd_max_time_s") - 3.93625).abs() < 0.2,
+        "{}",
+        at("cd_max_time_s")
+    );
+    assert!(
+        (at("cl_max_time_s") - 5.693125).abs() < 0.2,
+        "{}",
+        at("cl_max_time_s")
+    );
+}
+
 /// Lid-driven cavity at Re 1000, N = 129: within 0.03 of Ghia, Ghia & Shin (1982), the
 /// command's tolerance, and within 0.01 since the diagonal link through each lid corner bounces
 /// back at the mean of the two walls' velocities (measured: du 0.0067, dv 0.0077; with the lid's
