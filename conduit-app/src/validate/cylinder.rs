@@ -172,6 +172,28 @@ impl Job for Cylinder {
             let f = sim.halo().obstacles[0].force();
             vec![f[0] * coefficient, f[1] * coefficient]
         };
+        // The unsteady cases: `total` steps, a health check every 50, and from step
+        // `measure_from` on the drag and lift after each step, labelled by the step's index;
+        // the history, the health failure if one stopped it, and the stepping time.
+        let record = |sim: &mut Sim<L, T, C>, total: u64, measure_from: u64| {
+            let mut history: Vec<(u64, f64, f64)> = Vec::new();
+            let start = std::time::Instant::now();
+            let mut failure = None;
+            for step in 0..total {
+                sim.step();
+                if step % 50 == 0
+                    && let Err(e) = sim.health_fluid(lbm_core::health::DEFAULT_MACH_LIMIT, &flags)
+                {
+                    failure = Some(super::failure_json(&e, sim.collision().name()));
+                    break;
+                }
+                if step >= measure_from {
+                    let c = coefficients(sim);
+                    history.push((step, c[0], c[1]));
+                }
+            }
+            (history, failure, start.elapsed().as_secs_f64())
+        };
         // Pressure difference between the nearest fluid nodes in front of and behind the cylinder.
         let front = (centre[0] - 0.5 * n as f64 - 0.5).floor() as usize;
         let back = (centre[0] + 0.5 * n as f64 + 0.5).floor() as usize;
@@ -228,22 +250,10 @@ impl Job for Cylinder {
             CylinderCase::Unsteady => {
                 // The coefficients are referred to the largest mean inflow, 1 (as u_mean here).
                 let total = (PULSE_SECONDS * steps_per_second).round() as u64;
-                let mut history: Vec<(u64, f64, f64)> = Vec::with_capacity(total as usize);
-                let start = std::time::Instant::now();
-                let mut failure = None;
-                for step in 0..total {
-                    sim.step();
-                    if step % 50 == 0
-                        && let Err(e) =
-                            sim.health_fluid(lbm_core::health::DEFAULT_MACH_LIMIT, &flags)
-                    {
-                        failure = Some(super::failure_json(&e, sim.collision().name()));
-                        break;
-                    }
-                    let c = coefficients(&sim);
-                    history.push((sim.time(), c[0], c[1]));
-                }
-                report.wall_seconds = start.elapsed().as_secs_f64();
+                let (mut history, failure, wall_seconds) = record(&mut sim, total, 0);
+                // Each force is the one after its step: at time (step + 1) dt.
+                history.iter_mut().for_each(|h| h.0 += 1);
+                report.wall_seconds = wall_seconds;
                 report.steps = sim.time();
                 report.stable = failure.is_none();
                 let largest = |k: usize| {
@@ -274,24 +284,8 @@ impl Job for Cylinder {
             CylinderCase::Periodic => {
                 let total = (16.0 * steps_per_second) as u64;
                 let measure_from = (8.0 * steps_per_second) as u64;
-                let mut history: Vec<(u64, f64, f64)> = Vec::new();
-                let start = std::time::Instant::now();
-                let mut failure = None;
-                for step in 0..total {
-                    sim.step();
-                    if step % 50 == 0
-                        && let Err(e) =
-                            sim.health_fluid(lbm_core::health::DEFAULT_MACH_LIMIT, &flags)
-                    {
-                        failure = Some(super::failure_json(&e, sim.collision().name()));
-                        break;
-                    }
-                    if step >= measure_from {
-                        let c = coefficients(&sim);
-                        history.push((step, c[0], c[1]));
-                    }
-                }
-                report.wall_seconds = start.elapsed().as_secs_f64();
+                let (history, failure, wall_seconds) = record(&mut sim, total, measure_from);
+                report.wall_seconds = wall_seconds;
                 report.steps = sim.time();
                 report.stable = failure.is_none();
                 let cd_max = history
