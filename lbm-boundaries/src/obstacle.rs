@@ -9,7 +9,11 @@
 //! Firdaouss & Lallemand (2001, Phys. Fluids 13:3452) replaces the halfway rule:
 //! f_opp = 2q f*_q(x_f) + (1 - 2q) f*_q(x_f - c_q) for q < 1/2, and
 //! f_opp = f*_q(x_f) / (2q) + (2q - 1) / (2q) f*_opp(x_f) for q >= 1/2
-//! (halfway where the node behind is not fluid). The same pass adds up the momentum exchanged:
+//! (halfway where the node behind is not fluid). Their quadratic rule (same paper) takes one node
+//! more along the link: f_opp = q (1 + 2q) f*_q(x_f) + (1 - 4q^2) f*_q(x_f - c_q)
+//! - q (1 - 2q) f*_q(x_f - 2 c_q) for q < 1/2, and f_opp = f*_q(x_f) / (q (2q + 1))
+//! + (2q - 1) / q f*_opp(x_f) - (2q - 1) / (2q + 1) f*_opp(x_f - c_q) for q >= 1/2 (linear where
+//! the second node behind is not fluid). The same pass adds up the momentum exchanged:
 //! - Ladd / Aidun: dF = (f*_q + f_opp(q)(t + 1)) c_q;
 //! - Galilean invariant (Wen et al. 2014, J. Comput. Phys. 266:161): dF = f*_q (c_q - u_w) +
 //!   f_opp(q)(t + 1) (c_q + u_w), which for a resting wall is the same.
@@ -34,6 +38,8 @@ pub enum WallRule {
     Halfway,
     /// Bouzidi-Firdaouss-Lallemand linear interpolation at the true wall position.
     Interpolated,
+    /// Bouzidi-Firdaouss-Lallemand quadratic interpolation (three nodes along each link).
+    Quadratic,
 }
 
 /// A population of a cell as [`Populations::index`] takes it: direction, halo x, line. Kept
@@ -52,14 +58,17 @@ impl Site {
     }
 }
 
+/// Weights of a halfway link: the population bounced as it left, the full moving-wall term.
+const HALFWAY: [f64; 4] = [1.0, 0.0, 0.0, 1.0];
+
 #[derive(Clone, Copy, Debug)]
 struct Link {
     /// f*_q at the fluid node.
     from: Site,
-    /// Second population of the interpolation (equal to `from` for halfway links).
-    second: Site,
-    /// Weights of `from` and `second`, and the factor of the moving-wall term.
-    weights: [f64; 3],
+    /// Second and third populations of the interpolation (equal to `from` where unused).
+    others: [Site; 2],
+    /// Weights of `from` and `others`, and the factor of the moving-wall term.
+    weights: [f64; 4],
     /// The solid node's slot opp(q) that the fluid node pulls.
     ghost: Site,
     /// Direction from the fluid node into the solid.
@@ -75,6 +84,8 @@ pub struct Obstacle<T> {
     wall_velocity: [T; 3],
     exchange: MomentumExchange,
     reference: [f64; 3],
+    /// Axes along which the domain wraps: the interpolation reads nodes across them.
+    periodic: [bool; 3],
     force: [f64; 3],
     torque: [f64; 3],
 }
@@ -137,8 +148,8 @@ impl<T: Real> Obstacle<T> {
                         };
                         links.push(Link {
                             from,
-                            second: from,
-                            weights: [1.0, 0.0, 1.0],
+                            others: [from; 2],
+                            weights: HALFWAY,
                             ghost: Site {
                                 i: L::OPPOSITE[q],
                                 xt: ht[0],
@@ -160,19 +171,37 @@ impl<T: Real> Obstacle<T> {
             wall_velocity: [T::zero(); 3],
             exchange: MomentumExchange::default(),
             reference,
+            periodic,
             force: [0.0; 3],
             torque: [0.0; 3],
         }
     }
 
-    /// Uses the interpolated (Bouzidi) rule on every link whose wall position `shape` gives; the
-    /// node behind the fluid node must be fluid for q < 1/2, otherwise the link stays halfway.
+    /// Uses the linear interpolated (Bouzidi) rule on every link whose wall position `shape`
+    /// gives; the node behind the fluid node must be fluid for q < 1/2, otherwise the link stays
+    /// halfway.
     pub fn interpolated<L: Lattice>(
-        mut self,
+        self,
         shape: &crate::Solid,
         flags: &CellFlags,
         populations: &Populations<L, T>,
     ) -> Self {
+        self.with_wall_rule(WallRule::Interpolated, shape, flags, populations)
+    }
+
+    /// Places the wall on every link by `rule` where `shape` gives its position: halfway, or
+    /// Bouzidi's linear or quadratic interpolation, each falling back to the next simpler rule
+    /// on a link whose nodes behind the fluid node are not fluid.
+    pub fn with_wall_rule<L: Lattice>(
+        mut self,
+        rule: WallRule,
+        shape: &crate::Solid,
+        flags: &CellFlags,
+        populations: &Populations<L, T>,
+    ) -> Self {
+        if rule == WallRule::Halfway {
+            return self;
+        }
         let g = *populations.grid();
         let n = [g.nx() as i64, g.ny() as i64, g.nz() as i64];
         for link in &mut self.links {
@@ -184,30 +213,57 @@ impl<T: Real> Obstacle<T> {
                 continue;
             };
             let delta = delta.clamp(1e-6, 1.0);
-            if delta < 0.5 {
-                let cell = [0, 1, 2].map(|a| (p[a] - 0.5).round() as i64 - L::C[q][a] as i64);
+            // The fluid node `k` links behind this one, if it is fluid.
+            let periodic = self.periodic;
+            let behind = |k: i64| -> Option<Site> {
+                let cell = [0, 1, 2].map(|a| {
+                    let c = (p[a] - 0.5).round() as i64 - k * L::C[q][a] as i64;
+                    if periodic[a] { c.rem_euclid(n[a]) } else { c }
+                });
                 let inside = (0..L::D).all(|a| cell[a] >= 0 && cell[a] < n[a]);
                 let z = if L::D == 3 { cell[2] as usize } else { 0 };
-                if !inside || !flags.is_fluid(cell[0] as usize, cell[1] as usize, z) {
-                    continue;
-                }
-                link.second = Site {
+                (inside && flags.is_fluid(cell[0] as usize, cell[1] as usize, z)).then(|| Site {
                     i: q,
                     xt: cell[0] as usize + 1,
                     r: g.line(cell[1] as usize, z),
-                };
-                link.weights = [2.0 * delta, 1.0 - 2.0 * delta, 1.0];
-            } else {
-                // f*_opp(q) at the fluid node: same cell, population opp(q).
-                link.second = Site {
-                    i: L::OPPOSITE[q],
-                    ..link.from
-                };
-                link.weights = [
-                    1.0 / (2.0 * delta),
-                    (2.0 * delta - 1.0) / (2.0 * delta),
-                    1.0 / (2.0 * delta),
-                ];
+                })
+            };
+            let opposite = |s: Site| Site {
+                i: L::OPPOSITE[q],
+                ..s
+            };
+            let (one, two) = (behind(1), behind(2));
+            let (d, from) = (delta, link.from);
+            match (rule, one, two) {
+                (WallRule::Quadratic, Some(one), Some(two)) if d < 0.5 => {
+                    link.others = [one, two];
+                    link.weights = [
+                        d * (1.0 + 2.0 * d),
+                        1.0 - 4.0 * d * d,
+                        -d * (1.0 - 2.0 * d),
+                        1.0,
+                    ];
+                }
+                (WallRule::Quadratic, Some(one), _) if d >= 0.5 => {
+                    let w = 1.0 / (d * (2.0 * d + 1.0));
+                    link.others = [opposite(from), opposite(one)];
+                    link.weights = [
+                        w,
+                        (2.0 * d - 1.0) / d,
+                        -(2.0 * d - 1.0) / (2.0 * d + 1.0),
+                        w,
+                    ];
+                }
+                (_, Some(one), _) if d < 0.5 => {
+                    link.others = [one, from];
+                    link.weights = [2.0 * d, 1.0 - 2.0 * d, 0.0, 1.0];
+                }
+                _ if d >= 0.5 => {
+                    let w = 1.0 / (2.0 * d);
+                    link.others = [opposite(from), from];
+                    link.weights = [w, (2.0 * d - 1.0) / (2.0 * d), 0.0, w];
+                }
+                _ => {}
             }
         }
         self
@@ -232,10 +288,7 @@ impl<T: Real> Obstacle<T> {
 
     /// Number of links using interpolated bounce-back.
     pub fn interpolated_link_count(&self) -> usize {
-        self.links
-            .iter()
-            .filter(|l| l.weights != [1.0, 0.0, 1.0])
-            .count()
+        self.links.iter().filter(|l| l.weights != HALFWAY).count()
     }
 
     /// Force the fluid exerted on the obstacle during the last streaming (lattice units).
@@ -257,16 +310,18 @@ impl<T: Real> Obstacle<T> {
             let q = link.q as usize;
             let c = L::C[q].map(|v| v as f64);
             let cu: f64 = (0..3).map(|a| c[a] * u_w[a]).sum();
-            let (from, second, ghost) = (
+            let (from, second, third, ghost) = (
                 link.from.index(f),
-                link.second.index(f),
+                link.others[0].index(f),
+                link.others[1].index(f),
                 link.ghost.index(f),
             );
             let data = f.data_mut();
             let outgoing = data[from].f64();
-            let [w_from, w_second, w_wall] = link.weights;
-            let bounced = w_from * outgoing + w_second * data[second].f64()
-                - w_wall * 2.0 * L::W[q] * cu / L::CS2;
+            let [w_from, w_second, w_third, w_wall] = link.weights;
+            let bounced =
+                w_from * outgoing + w_second * data[second].f64() + w_third * data[third].f64()
+                    - w_wall * 2.0 * L::W[q] * cu / L::CS2;
             data[ghost] = T::c(bounced);
             let df: [f64; 3] = match self.exchange {
                 MomentumExchange::Ladd => c.map(|ca| (outgoing + bounced) * ca),

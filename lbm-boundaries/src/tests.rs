@@ -509,7 +509,11 @@ fn every_side_and_obstacle_give_the_same_bits_streaming_in_place() {
     let obstacle = Obstacle::from_flags(&flags, &p, kind::WALL, [11.3, 6.7, 0.0])
         .interpolated(&disk, &flags, &p)
         .with_velocity([0.01, -0.005, 0.0]);
+    let quadratic = Obstacle::from_flags(&flags, &p, kind::WALL, [11.3, 6.7, 0.0])
+        .with_wall_rule(crate::WallRule::Quadratic, &disk, &flags, &p)
+        .with_velocity([0.01, -0.005, 0.0]);
     let with_disk = Boundaries::new(zou_he.clone()).with_obstacle(obstacle);
+    let with_quadratic_disk = Boundaries::new(zou_he.clone()).with_obstacle(quadratic);
     for steps in [5, 6] {
         let all = |_: usize, _: usize, _: usize| true;
         assert_eq!(
@@ -537,6 +541,11 @@ fn every_side_and_obstacle_give_the_same_bits_streaming_in_place() {
             streaming_difference::<D2Q9, _>(g, with_disk.clone(), steps, fluid),
             0,
             "obstacle"
+        );
+        assert_eq!(
+            streaming_difference::<D2Q9, _>(g, with_quadratic_disk.clone(), steps, fluid),
+            0,
+            "obstacle, quadratic walls"
         );
         let g3 = Grid::new_3d(7, 6, 5).unwrap();
         let box3 = DomainSides::closed_box()
@@ -624,5 +633,104 @@ fn sides_on_stored_populations_step_as_the_exact_step_rounded() {
         // nothing is rounded but the collision's result.
         assert_eq!(worst::<f32>(resting.clone(), streaming, 1.0), 0.0);
         assert_eq!(worst::<half::f16>(resting.clone(), streaming, 1.0), 0.0);
+    }
+}
+
+/// Relative L2 error of force-driven plane Poiseuille flow, periodic along x, between two plane
+/// walls `offset` cells past the halfway points of the links (walls at y = 1 + offset and
+/// ny - 1 - offset), with `rule` on both, against the exact parabola
+/// u = g (y - y_b)(y_t - y) / (2 nu).
+fn offset_channel_error(rule: crate::WallRule, ny: usize, offset: f64, tau: f64) -> f64 {
+    use lbm_core::UniformForce;
+    let nx = 4;
+    let g = Grid::new_2d(nx, ny).unwrap();
+    let (bed, roof) = (1.0 + offset, ny as f64 - 1.0 - offset);
+    let below = Solid::Rectangle {
+        min: [-1.0, -1.0, -1.0],
+        max: [nx as f64 + 1.0, bed, 2.0],
+    };
+    let above = Solid::Rectangle {
+        min: [-1.0, roof, -1.0],
+        max: [nx as f64 + 1.0, ny as f64 + 1.0, 2.0],
+    };
+    let mut flags = CellFlags::new(g);
+    below.mark(&mut flags, kind::WALL);
+    above.mark(&mut flags, kind::WALL);
+    let populations = Populations::<D2Q9, f64>::new(g);
+    let placed = |solid: &Solid, other: &Solid| {
+        let mut own = CellFlags::new(g);
+        solid.mark(&mut own, kind::WALL);
+        // The other wall's cells are solid but not this obstacle's (any flag but FLUID and WALL).
+        other.mark(&mut own, kind::OUTLET);
+        let periodic_x = [true, false, false];
+        Obstacle::from_flags_periodic(&own, &populations, kind::WALL, [0.0; 3], periodic_x)
+            .with_wall_rule(rule, solid, &flags, &populations)
+    };
+    let force = 1e-6;
+    let mut sim = Simulation::<D2Q9, f64, _>::new(g, Trt::new(tau).unwrap())
+        .with_force(UniformForce([force, 0.0, 0.0]))
+        .with_halo(
+            Boundaries::new(DomainSides::periodic())
+                .with_obstacle(placed(&below, &above))
+                .with_obstacle(placed(&above, &below)),
+        );
+    // About 7 viscous times H^2 / nu at tau = 0.6: steady to round-off.
+    sim.run(30_000 * (ny * ny) as u64 / 196);
+    let nu = (tau - 0.5) / 3.0;
+    let (mut num, mut den) = (0.0, 0.0);
+    for y in (0..ny).filter(|&y| flags.is_fluid(1, y, 0)) {
+        let s = y as f64 + 0.5;
+        let exact = force / (2.0 * nu) * (s - bed) * (roof - s);
+        num += (sim.macroscopic(1, y, 0).1[0] - exact).powi(2);
+        den += exact * exact;
+    }
+    (num / den).sqrt()
+}
+
+/// Bouzidi, Firdaouss & Lallemand (2001, Phys. Fluids 13:3452): between plane walls off the
+/// halfway points, the interpolated rules are second order (observed order >= 1.8 from about 12
+/// to 24 cells across; measured 2.01-2.02) and the quadratic rule at least as close as the
+/// linear one (measured 1.5-2.5x closer at tau 0.6, 1.2-1.5x at tau 1: both leave a
+/// viscosity-dependent slip under TRT); halfway bounce-back puts the wall up to half a link from
+/// where it is, a first-order error (order 1.0 +- 0.1; measured 1.02-1.04) at least 10x theirs
+/// at 24 cells (measured 14-24x). The
+/// links at the periodic ends read their interpolation nodes across the side (without that
+/// they fell back to halfway and all three rules were first order).
+#[test]
+fn interpolated_walls_carry_poiseuille_flow_between_offset_walls() {
+    use crate::WallRule;
+    for tau in [0.6, 1.0] {
+        for offset in [0.2, 0.35] {
+            let errors = |rule| {
+                let (coarse, fine) = (
+                    offset_channel_error(rule, 14, offset, tau),
+                    offset_channel_error(rule, 26, offset, tau),
+                );
+                // Channel heights ny - 2 - 2 offset.
+                let refinement = (24.0 - 2.0 * offset) / (12.0 - 2.0 * offset);
+                (fine, (coarse / fine).ln() / refinement.ln())
+            };
+            let (halfway, halfway_order) = errors(WallRule::Halfway);
+            let (linear, linear_order) = errors(WallRule::Interpolated);
+            let (quadratic, quadratic_order) = errors(WallRule::Quadratic);
+            let case = format!("tau {tau}, offset {offset}");
+            assert!(
+                (halfway_order - 1.0).abs() < 0.1,
+                "{case}: halfway order {halfway_order}"
+            );
+            assert!(linear_order >= 1.8, "{case}: linear order {linear_order}");
+            assert!(
+                quadratic_order >= 1.8,
+                "{case}: quadratic order {quadratic_order}"
+            );
+            assert!(
+                quadratic <= linear,
+                "{case}: quadratic {quadratic}, linear {linear}"
+            );
+            assert!(
+                halfway >= 10.0 * linear,
+                "{case}: halfway {halfway}, linear {linear}"
+            );
+        }
     }
 }
