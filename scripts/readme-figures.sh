@@ -46,6 +46,8 @@ fi
 row "cylinder --case 2d-1" "Schaefer & Turek (1996)" "f\"cD {e['cd']:.3f}, cL {e['cl']:.4f}\"" validate cylinder --case 2d-1
 row "cylinder --case 2d-2" "Schaefer & Turek (1996)" \
     "f\"St {e['strouhal']:.4f}, cD max {e['cd_max']:.3f}, cL max {e['cl_max']:.3f}\"" validate cylinder --case 2d-2
+row "cylinder --case 2d-3" "Schaefer & Turek (1996), John (2004)" \
+    "f\"cD max {e['cd_max']:.3f}, cL max {e['cl_max']:.4f}, dp(8 s) {e['dp_end']:.4f}\"" validate cylinder --case 2d-3
 row "shear-layer --re 30000 --operator entropic" "stays finite where BGK and TRT diverge" \
     "f\"E/E0 = {e['kinetic_energy_ratio']:.3f}\"" \
     validate shear-layer --re 30000 --operator entropic

@@ -10,10 +10,12 @@
 //! f_opp = 2q f*_q(x_f) + (1 - 2q) f*_q(x_f - c_q) for q < 1/2, and
 //! f_opp = f*_q(x_f) / (2q) + (2q - 1) / (2q) f*_opp(x_f) for q >= 1/2
 //! (halfway where the node behind is not fluid). Their quadratic rule (same paper) takes one node
-//! more along the link: f_opp = q (1 + 2q) f*_q(x_f) + (1 - 4q^2) f*_q(x_f - c_q)
-//! - q (1 - 2q) f*_q(x_f - 2 c_q) for q < 1/2, and f_opp = f*_q(x_f) / (q (2q + 1))
-//! + (2q - 1) / q f*_opp(x_f) - (2q - 1) / (2q + 1) f*_opp(x_f - c_q) for q >= 1/2 (linear where
-//! the second node behind is not fluid). The same pass adds up the momentum exchanged:
+//! more along the link:
+//! f_opp = q (1 + 2q) f*_q(x_f) + (1 - 4q^2) f*_q(x_f - c_q) - q (1 - 2q) f*_q(x_f - 2 c_q)
+//! for q < 1/2, and
+//! f_opp = f*_q(x_f) / (q (2q + 1)) + (2q - 1) / q f*_opp(x_f) - (2q - 1) / (2q + 1) f*_opp(x_f - c_q)
+//! for q >= 1/2 (linear where the second node behind is not fluid). The same pass adds up the
+//! momentum exchanged:
 //! - Ladd / Aidun: dF = (f*_q + f_opp(q)(t + 1)) c_q;
 //! - Galilean invariant (Wen et al. 2014, J. Comput. Phys. 266:161): dF = f*_q (c_q - u_w) +
 //!   f_opp(q)(t + 1) (c_q + u_w), which for a resting wall is the same.

@@ -128,11 +128,11 @@ fn run_case(
         }),
         StudyCase::Cylinder => cylinder::execute(&cylinder::Args {
             case: cylinder::CylinderCase::Steady,
-            n,
+            n: Some(n),
             u_peak: if s.quick {
-                2.0 * cylinder::U_PEAK
+                2.0 * cylinder::STUDY_U_PEAK
             } else {
-                cylinder::U_PEAK
+                cylinder::STUDY_U_PEAK
             },
             op,
             ..Default::default()

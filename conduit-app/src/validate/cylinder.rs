@@ -1,10 +1,16 @@
 //! Flow past a cylinder in a channel: Schaefer & Turek (1996), cases 2D-1 (steady, Re 20),
 //! 2D-2 (periodic, Re 100) and 2D-3 (the inflow one half sine over 8 s from rest, Re 0-100-0).
 //!
-//! Channel 2.2 x 0.41, cylinder D = 0.1 centred at (0.2, 0.2), D = n cells (so the channel is
-//! 22 n x round(4.1 n) cells, exactly 4.1 n for n a multiple of 10). Parabolic Zou-He inlet ramped
-//! over one flow-through of the cylinder region, halfway bounce-back walls and a cylinder
-//! with momentum-exchange forces. Lattice peak inlet velocity 0.03 by default (`--u-peak`). The outlet is the
+//! Channel 2.2 x 0.41, cylinder D = 0.1 centred at (0.2, 0.2), D = n cells. The inlet and outlet
+//! are wet-node (Zou-He) sides, which hold their value on the boundary node itself, so the nodes
+//! x = 0 and x = 22 n are the planes x = 0 and 2.2 m (22 n + 1 columns) and the cylinder's centre
+//! lies on the node column 2 n; the halfway bounce-back walls lie half a link outside the first and
+//! last rows, so the round(4.1 n) rows span the height (exactly 4.1 n for n a multiple of 10).
+//! Measured on 2D-1 at 20 cells, TRT: the cylinder half a cell nearer the inlet (the earlier
+//! placement, which took the inlet node's cell face for the inlet) raised cD by 0.022, nearly half
+//! its error. The parabolic inlet is ramped over one flow-through of the cylinder region, and the
+//! cylinder's links are placed by Bouzidi's interpolation (quadratic by default) with
+//! momentum-exchange forces. Lattice peak inlet velocity 0.03 by default (`--u-peak`). The outlet is the
 //! do-nothing condition of the paper (zero normal stress, p = p0) imposed as a Zou-He pressure side
 //! with rho = 1: a zero-gradient copy (`Side::Outflow`) behind a velocity inlet has no pressure
 //! reference and lets the mean density drift (measured: +50% over 40k steps at n = 10).
@@ -30,6 +36,15 @@ use crate::report::Report;
 pub const REFERENCE: &str = "Schaefer & Turek (1996), Notes Numer. Fluid Mech. 52:547-566, cases 2D-1 and 2D-2 (bounds as in refdata/schaefer_turek_1996_2d1.csv)";
 /// Reference cited by case 2D-3.
 pub const REFERENCE_2D3: &str = "Schaefer & Turek (1996), Notes Numer. Fluid Mech. 52:547-566, case 2D-3 (bounds: cD max 2.93-2.97, cL max 0.47-0.49, dp(8 s) -0.12 to -0.11); reference values John (2004), Int. J. Numer. Meth. Fluids 44:777-788: cD max 2.950921575 at t = 3.93625 s, cL max 0.47795 at t = 5.693125 s, dp(8 s) = -0.1116";
+/// Schaefer & Turek's bounds of case 2D-1 that a run must meet: cD and cL (dp is reported
+/// beside its bounds 0.1172-0.1176).
+pub const BOUNDS_2D1: [(&str, f64, f64); 2] = [("cd", 5.57, 5.59), ("cl", 0.0104, 0.0110)];
+/// Schaefer & Turek's bounds of case 2D-2: cD max, cL max, Strouhal number.
+pub const BOUNDS_2D2: [(&str, f64, f64); 3] = [
+    ("cd_max", 3.22, 3.24),
+    ("cl_max", 0.99, 1.01),
+    ("strouhal", 0.295, 0.305),
+];
 /// Schaefer & Turek's bounds of case 2D-3: cD max, cL max, dp at t = 8 s.
 pub const BOUNDS_2D3: [(&str, f64, f64); 3] = [
     ("cd_max", 2.93, 2.97),
@@ -38,10 +53,19 @@ pub const BOUNDS_2D3: [(&str, f64, f64); 3] = [
 ];
 /// Length of case 2D-3's pulse, and of the run (s).
 pub const PULSE_SECONDS: f64 = 8.0;
-/// Default peak inlet velocity, lattice units (Ma 0.05). The compressibility error of the drag
-/// grows like Ma^2: measured at n = 20 with interpolated walls, cD = 5.733 at 0.075 and 5.670 at
-/// 0.05, i.e. about 5.62 + 20 u^2.
-pub const U_PEAK: f64 = 0.03;
+/// Default peak inlet velocity, lattice units (Ma 0.017). The lattice sound must cross the
+/// channel fast against the shedding: the channel is a quarter-wave resonator (velocity held at
+/// the inlet, pressure at the outlet) whose lowest frequency c_s / (4 L) the lift's frequency
+/// St U_mean / D reaches at the ratio 4 St (L / D) Ma_mean = 26.4 Ma_mean: 0.91 at a peak of
+/// 0.03, 0.30 at 0.01. Measured on 2D-2 at 20 cells (quadratic walls): cD max 3.226 / 3.206 /
+/// 3.206 / 3.204 at 0.03 / 0.015 / 0.01 / 0.0075, and doubling the channel's length moved it by
+/// 0.057 at 0.03 but 0.005 at 0.015; at 40 cells 3.260 / 3.242 / 3.239 at 0.03 / 0.015 / 0.01.
+pub const U_PEAK: f64 = 0.01;
+
+/// The peak inlet velocity of `conduit study cylinder` (2D-1 only, steady: no acoustics to
+/// resonate), where the time per grid is what the study weighs; its compressibility error,
+/// about 18 u^2 in cD (0.3%), is part of the study's error.
+pub const STUDY_U_PEAK: f64 = 0.03;
 
 /// Reference drag coefficient of case 2D-1 (featflow high-order value, inside Schaefer & Turek's
 /// bounds [5.57, 5.59]; refdata/schaefer_turek_1996_2d1.csv).
@@ -75,6 +99,18 @@ impl CylinderCase {
         match self {
             CylinderCase::Steady => 0.3,
             CylinderCase::Periodic | CylinderCase::Unsteady => 1.5,
+        }
+    }
+    /// The default cells per diameter: 2D-1 and 2D-3, the coarsest grid (in steps of 4 from 20)
+    /// at which every published figure of the case lies inside its bounds with the other
+    /// defaults; 2D-2, the grid from which cD max and St stay inside and cL max stays within
+    /// 0.2% of its band (measured 0.988 at 40 cells and 0.989 at 48, with either TRT magic
+    /// 3/16 or 1/12, against 0.99-1.01).
+    pub fn default_n(self) -> usize {
+        match self {
+            CylinderCase::Steady => 20,
+            CylinderCase::Periodic => DEFAULT_N_2D2,
+            CylinderCase::Unsteady => 40,
         }
     }
     /// The case's name in reports (`cylinder-2d-1`, ...).
@@ -128,9 +164,11 @@ impl Job for Cylinder {
     ) -> Result<Report> {
         anyhow::ensure!(L::D == 2, "the cylinder case runs on d2q9");
         let n = self.n;
-        let (nx, ny) = (22 * n, (4.1 * n as f64).round() as usize);
+        let (nx, ny) = (22 * n + 1, (4.1 * n as f64).round() as usize);
         let grid = Grid::new_2d(nx, ny)?;
-        let centre = [2.0 * n as f64, 2.0 * n as f64];
+        // Cell coordinates: node i's centre is at i + 1/2; the inlet node's centre is x = 0 and
+        // the bed's wall (half a link below row 0) is y = 0.
+        let centre = [2.0 * n as f64 + 0.5, 2.0 * n as f64];
         let mut flags = CellFlags::new(grid);
         let circle = Solid::Circle {
             center: centre,
@@ -162,9 +200,7 @@ impl Job for Cylinder {
             kind::WALL,
             [centre[0], centre[1], 0.0],
         );
-        if self.wall == WallRule::Interpolated {
-            obstacle = obstacle.interpolated(&circle, &flags, sim.populations());
-        }
+        obstacle = obstacle.with_wall_rule(self.wall, &circle, &flags, sim.populations());
         let mut sim = sim.with_halo(Boundaries::new(sides).with_obstacle(obstacle));
         let coefficient = 2.0 / (u_mean * u_mean * n as f64);
         type Sim<L, T, C> = Simulation<L, T, C, lbm_core::NoForce, Boundaries<T>>;
@@ -194,10 +230,18 @@ impl Job for Cylinder {
             }
             (history, failure, start.elapsed().as_secs_f64())
         };
-        // Pressure difference between the nearest fluid nodes in front of and behind the cylinder.
-        let front = (centre[0] - 0.5 * n as f64 - 0.5).floor() as usize;
-        let back = (centre[0] + 0.5 * n as f64 + 0.5).floor() as usize;
+        // Pressure difference between the nearest fluid nodes at or outside x = 0.15 and 0.25 m
+        // (node x is at x dx: on those points for even n, half a cell out for odd n), averaged
+        // over the two rows either side of y = 0.2.
+        let front = (1.5 * n as f64).floor() as usize;
+        let back = (2.5 * n as f64).ceil() as usize;
         let row = centre[1] as usize;
+        anyhow::ensure!(
+            [front, back]
+                .iter()
+                .all(|&x| flags.is_fluid(x, row - 1, 0) && flags.is_fluid(x, row, 0)),
+            "the pressure probes at x = 0.15 and 0.25 m are not fluid nodes"
+        );
         let dp = |sim: &Sim<L, T, C>| -> f64 {
             let rho = |x: usize| {
                 0.5 * (sim.macroscopic(x, row - 1, 0).0.f64() + sim.macroscopic(x, row, 0).0.f64())
@@ -219,7 +263,7 @@ impl Job for Cylinder {
             "nx": nx, "ny": ny, "tau": tau, "u_peak": u_peak, "links": sim.halo().obstacles[0].link_count(),
             "interpolated_links": sim.halo().obstacles[0].interpolated_link_count(),
             "dp_front_node_x": front, "dp_back_node_x": back,
-            "wall": match self.wall { WallRule::Halfway => "halfway", WallRule::Interpolated => "interpolated" },
+            "wall": match self.wall { WallRule::Halfway => "halfway", WallRule::Interpolated => "interpolated", WallRule::Quadratic => "quadratic" },
         });
         match self.case {
             CylinderCase::Steady => {
@@ -241,8 +285,11 @@ impl Job for Cylinder {
                 report
                     .error
                     .insert("steady_residual".into(), steady.residual);
-                report.tolerance.insert("cd_min".into(), 5.50);
-                report.tolerance.insert("cd_max".into(), 5.65);
+                // Passing means inside the published bounds (the drag's and the lift's).
+                for (key, lo, hi) in BOUNDS_2D1 {
+                    report.tolerance.insert(format!("{key}_min"), lo);
+                    report.tolerance.insert(format!("{key}_max"), hi);
+                }
                 details["published_bounds"] =
                     json!({ "cd": [5.57, 5.59], "cl": [0.0104, 0.0110], "dp": [0.1172, 0.1176] });
                 details["health_failure"] = steady.failure.into();
@@ -313,8 +360,10 @@ impl Job for Cylinder {
                 report.error.insert("cd_max".into(), cd_max);
                 report.error.insert("cl_max".into(), cl_max);
                 report.error.insert("strouhal".into(), strouhal);
-                report.tolerance.insert("strouhal_min".into(), 0.28);
-                report.tolerance.insert("strouhal_max".into(), 0.32);
+                for (key, lo, hi) in BOUNDS_2D2 {
+                    report.tolerance.insert(format!("{key}_min"), lo);
+                    report.tolerance.insert(format!("{key}_max"), hi);
+                }
                 details["published_bounds"] = json!({ "cd_max": [3.22, 3.24], "cl_max": [0.99, 1.01], "strouhal": [0.295, 0.305] });
                 details["lift_periods_measured"] = (crossings.len().saturating_sub(1)).into();
                 if let Some(dir) = &self.out {
@@ -337,10 +386,14 @@ pub enum WallArg {
     Halfway,
     /// Linear interpolated bounce-back at the true surface.
     Interpolated,
+    /// Quadratic interpolated bounce-back at the true surface (three nodes along each link).
+    Quadratic,
 }
 
-/// Default cells per cylinder diameter.
+/// Default cells per cylinder diameter of case 2D-1 (the other cases: [`CylinderCase::default_n`]).
 pub const DEFAULT_N: usize = 20;
+/// Default cells per cylinder diameter of case 2D-2.
+const DEFAULT_N_2D2: usize = 40;
 
 /// `validate cylinder` options.
 #[derive(Debug, Clone, clap::Args)]
@@ -348,11 +401,14 @@ pub struct Args {
     /// Benchmark case.
     #[arg(long, value_enum, default_value = "2d-1")]
     pub case: CylinderCase,
-    /// Cells per cylinder diameter.
-    #[arg(long, default_value_t = DEFAULT_N, value_parser = super::count, allow_negative_numbers = true)]
-    pub n: usize,
-    /// Bounce-back on the cylinder: interpolated (Bouzidi et al. 2001) or halfway (staircase).
-    #[arg(long, value_enum, default_value = "interpolated")]
+    /// Cells per cylinder diameter [default: 20 for 2d-1, 40 for 2d-2 and 2d-3: the coarsest
+    /// grids at which the case's published figures lie inside their bounds, but 2d-2's cL max,
+    /// 0.2% below its band at 40 and 48 cells].
+    #[arg(long, value_parser = super::count, allow_negative_numbers = true)]
+    pub n: Option<usize>,
+    /// Bounce-back on the cylinder: Bouzidi et al.'s (2001) quadratic or linear interpolation
+    /// at the true surface, or halfway (staircase).
+    #[arg(long, value_enum, default_value = "quadratic")]
     pub wall: WallArg,
     /// Peak inlet velocity in lattice units (the Mach number; drag error grows like its square).
     #[arg(long, default_value_t = U_PEAK, allow_negative_numbers = true)]
@@ -371,8 +427,8 @@ impl Default for Args {
     fn default() -> Self {
         Self {
             case: CylinderCase::Steady,
-            n: DEFAULT_N,
-            wall: WallArg::Interpolated,
+            n: None,
+            wall: WallArg::Quadratic,
             u_peak: U_PEAK,
             op: OperatorArgs::default(),
             out: None,
@@ -466,11 +522,12 @@ fn write_history(
 
 /// `conduit validate cylinder`.
 pub fn execute(a: &Args) -> Result<Report> {
-    check_n("--n", a.n, 4, "cells per cylinder diameter")?;
+    let n = a.n.unwrap_or(a.case.default_n());
+    check_n("--n", n, 4, "cells per cylinder diameter")?;
     // The channel is 22 n x 4.1 n cells.
     check_grid_memory_streaming(
         "--n",
-        (22 * a.n as u128) * (5 * a.n as u128),
+        (22 * n as u128 + 1) * (5 * n as u128),
         LatticeArg::D2q9,
         a.op.precision,
         a.op.streaming,
@@ -481,25 +538,23 @@ pub fn execute(a: &Args) -> Result<Report> {
             a.u_peak
         );
     }
-    // 2D-2's and 2D-3's default operator is TRT: BGK diverges at the inlet's lower corner (see
-    // --operator).
-    let op = match a.case {
-        CylinderCase::Periodic | CylinderCase::Unsteady => a.op.with_default(OperatorArg::Trt),
-        CylinderCase::Steady => a.op.clone(),
-    };
-    let tau = tau_for(a.case, a.n, a.u_peak);
+    // The default operator is TRT: BGK diverges at the inlet's lower corner in 2D-2 and 2D-3,
+    // and in 2D-1 at the default inlet velocity (tau 0.52; see --operator).
+    let op = a.op.with_default(OperatorArg::Trt);
+    let tau = tau_for(a.case, n, a.u_peak);
     let sp = op.spec(
         tau,
         "--n with --u-peak (the Reynolds number needs more cells per diameter)",
     )?;
     let job = Cylinder {
         case: a.case,
-        n: a.n,
+        n,
         kernel: op.kernel.into(),
         streaming: op.streaming.into(),
         wall: match a.wall {
             WallArg::Halfway => lbm_boundaries::WallRule::Halfway,
             WallArg::Interpolated => lbm_boundaries::WallRule::Interpolated,
+            WallArg::Quadratic => lbm_boundaries::WallRule::Quadratic,
         },
         u_peak: a.u_peak,
         out: a.out.clone(),

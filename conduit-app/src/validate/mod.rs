@@ -54,7 +54,7 @@ cases! {
     Couette(couette::Args => couette::execute),
     /// Lid-driven cavity against Ghia, Ghia & Shin (1982).
     Cavity(cavity::Args => cavity::execute),
-    /// Flow past a cylinder, Schaefer & Turek (1996) 2D-1 / 2D-2.
+    /// Flow past a cylinder, Schaefer & Turek (1996) 2D-1 / 2D-2 / 2D-3.
     Cylinder(cylinder::Args => cylinder::execute),
     /// Double periodic shear layer: stability at high Reynolds number.
     ShearLayer(shear_layer::Args => shear_layer::execute),
@@ -318,9 +318,8 @@ pub fn blank_report(case: &str, lattice: &str, n: usize, reference: &str) -> cra
 /// Options shared by the operator-level cases (`--operator`, `--precision`, ...).
 #[derive(Debug, clap::Args, Clone)]
 pub struct OperatorArgs {
-    /// Collision operator [default: bgk; for `cylinder --case 2d-2`, trt: BGK diverges there
-    /// within 250 steps at the inlet's lower corner, TRT (magic 3/16) gives Strouhal 0.2998 and
-    /// cL max 1.008; for `shear-layer`, kbc: the case tests stabilisation, and at its default
+    /// Collision operator [default: bgk; for `cylinder`, trt: BGK diverges in 2D-2 within 250
+    /// steps at the inlet's lower corner, and in 2D-1 at the default inlet velocity; for `shear-layer`, kbc: the case tests stabilisation, and at its default
     /// Re 30000 BGK and TRT diverge while KBC keeps E/E0 = 0.956].
     #[arg(long, value_enum)]
     pub operator: Option<OperatorArg>,

@@ -74,69 +74,55 @@ fn cavity_re100_matches_ghia() {
     assert!(du <= 0.02 && dv <= 0.02, "du {du}, dv {dv}");
 }
 
-/// Schaefer & Turek (1996) case 2D-1 at 20 cells per diameter, interpolated bounce-back on the
-/// cylinder: cD within [5.50, 5.65] (published bounds 5.57-5.59; measured 5.639) and cL within the
-/// published bounds 0.0104-0.0110 (measured 0.01079).
+/// Schaefer & Turek (1996) case 2D-1 with the command's defaults (20 cells per diameter, TRT,
+/// quadratic interpolated walls, lattice peak inflow 0.01): cD and cL inside the published
+/// bounds 5.57-5.59 and 0.0104-0.0110 (refdata/schaefer_turek_1996_2d1.csv; measured 5.5757 and
+/// 0.01075).
 #[test]
-fn cylinder_2d1_drag_and_lift() {
-    use conduit_app::validate::cylinder::{self, Cylinder, CylinderCase};
-    let n = 20;
-    let u_peak = cylinder::U_PEAK;
-    let report = (Cylinder {
-        case: CylinderCase::Steady,
-        n,
-        kernel: Kernel::Simd,
-        streaming: Default::default(),
-        wall: lbm_boundaries::WallRule::Interpolated,
-        u_peak,
-        out: None,
-    })
-    .run_with(
-        PrecisionArg::F64,
-        spec(
-            OperatorArg::Bgk,
-            cylinder::tau_for(CylinderCase::Steady, n, u_peak),
-        ),
-    )
-    .unwrap();
-    assert!(report.stable);
+fn cylinder_2d1_with_its_defaults_lies_inside_the_published_bounds() {
+    use conduit_app::validate::cylinder;
+    let report = cylinder::execute(&cylinder::Args::default()).unwrap();
+    assert_eq!(report.operator, "trt");
+    assert!(report.passed && report.stable, "{:?}", report.error);
     let (cd, cl) = (report.error["cd"], report.error["cl"]);
-    assert!((5.50..=5.65).contains(&cd), "cD {cd}");
+    assert!((5.57..=5.59).contains(&cd), "cD {cd}");
     assert!((0.0104..=0.0110).contains(&cl), "cL {cl}");
 }
 
-/// Schaefer & Turek (1996) case 2D-2 with the command's own defaults (TRT, 20 cells per
-/// diameter, interpolated bounce-back): it passes, the Strouhal number lies within 2% of 0.30
-/// and cL max within 3% of 1.0 (published bounds 0.295-0.305 and 0.99-1.01; measured 0.2998 and
-/// 1.008). With BGK, the former default, it diverges within 250 steps.
+/// Schaefer & Turek (1996) case 2D-2 at 20 cells per diameter (the default is 40, too slow for
+/// this suite; docs/accuracy.md) and a lattice peak inflow of 0.015: the Strouhal number within
+/// 1% of 0.30 and cD max within 1% of 3.23 (published bounds 0.295-0.305 and 3.22-3.24;
+/// measured 0.3017 and 3.206). The lift's amplitude needs the finer grid: cL max 0.881 here
+/// against 0.99-1.01, 0.988 at 40 cells.
 #[test]
-fn cylinder_2d2_passes_with_its_defaults() {
+fn cylinder_2d2_sheds_at_the_published_frequency_at_20_cells() {
     use conduit_app::validate::cylinder::{self, CylinderCase};
     let report = cylinder::execute(&cylinder::Args {
         case: CylinderCase::Periodic,
+        n: Some(20),
+        u_peak: 0.015,
         ..cylinder::Args::default()
     })
     .unwrap();
-    assert_eq!(report.operator, "trt");
-    assert!(report.passed && report.stable, "{:?}", report.error);
-    let (st, cl) = (report.error["strouhal"], report.error["cl_max"]);
-    assert!((st / 0.30 - 1.0).abs() < 0.02, "St {st}");
-    assert!((cl - 1.0).abs() < 0.03, "cL max {cl}");
+    assert!(report.stable, "{:?}", report.error);
+    let (st, cd) = (report.error["strouhal"], report.error["cd_max"]);
+    assert!((st / 0.30 - 1.0).abs() < 0.01, "St {st}");
+    assert!((cd / 3.23 - 1.0).abs() < 0.01, "cD max {cd}");
 }
 
 /// Schaefer & Turek (1996) case 2D-3 (the inflow one half sine over 8 s) with the command's
-/// defaults at 10 and 20 cells per diameter converges towards John's (2004, Int. J. Numer. Meth.
-/// Fluids 44:777) reference values cD max 2.950921575, cL max 0.47795 and dp(8 s) -0.1116: each
-/// error falls at least by half when the grid is halved (at least first order; measured 2.2x,
-/// 10x and 3.3x), and the times of the largest drag and lift lie within 0.2 s of 3.936 s and
-/// 5.693 s at 20 cells (measured 3.83 s and 5.73 s).
+/// defaults but at 10 and 20 cells per diameter (the default 40 takes 160 s) converges towards
+/// John's (2004, Int. J. Numer. Meth. Fluids 44:777) reference values cD max 2.950921575, cL max
+/// 0.47795 and dp(8 s) -0.1116: each error falls at least by half when the grid is halved
+/// (measured 10x, 5.4x and 5x), and the times of the largest drag and lift lie within 0.2 s of
+/// 3.936 s and 5.693 s at 20 cells (measured 3.91 s and 5.72 s).
 #[test]
 fn cylinder_2d3_converges_towards_johns_reference() {
     use conduit_app::validate::cylinder::{self, CylinderCase};
     let run = |n: usize| {
         let report = cylinder::execute(&cylinder::Args {
             case: CylinderCase::Unsteady,
-            n,
+            n: Some(n),
             ..cylinder::Args::default()
         })
         .unwrap();
