@@ -410,7 +410,8 @@ pub struct Args {
     /// at the true surface, or halfway (staircase).
     #[arg(long, value_enum, default_value = "quadratic")]
     pub wall: WallArg,
-    /// Peak inlet velocity in lattice units (the Mach number; drag error grows like its square).
+    /// Peak inlet velocity in lattice units (the Mach number: the drag's error grows like its
+    /// square, and near 0.03 the lift's frequency reaches the channel's lowest acoustic mode).
     #[arg(long, default_value_t = U_PEAK, allow_negative_numbers = true)]
     pub u_peak: f64,
     /// Operator options.
