@@ -209,8 +209,9 @@ impl Job for Cylinder {
             vec![f[0] * coefficient, f[1] * coefficient]
         };
         // The unsteady cases: `total` steps, a health check every 50, and from step
-        // `measure_from` on the drag and lift after each step, labelled by the step's index;
-        // the history, the health failure if one stopped it, and the stepping time.
+        // `measure_from` on the drag and lift after each step, labelled by the time they hold
+        // at, (step + 1) dt; the history, the health failure if one stopped it, and the
+        // stepping time.
         let record = |sim: &mut Sim<L, T, C>, total: u64, measure_from: u64| {
             let mut history: Vec<(u64, f64, f64)> = Vec::new();
             let start = std::time::Instant::now();
@@ -225,7 +226,7 @@ impl Job for Cylinder {
                 }
                 if step >= measure_from {
                     let c = coefficients(sim);
-                    history.push((step, c[0], c[1]));
+                    history.push((step + 1, c[0], c[1]));
                 }
             }
             (history, failure, start.elapsed().as_secs_f64())
@@ -297,9 +298,7 @@ impl Job for Cylinder {
             CylinderCase::Unsteady => {
                 // The coefficients are referred to the largest mean inflow, 1 (as u_mean here).
                 let total = (PULSE_SECONDS * steps_per_second).round() as u64;
-                let (mut history, failure, wall_seconds) = record(&mut sim, total, 0);
-                // Each force is the one after its step: at time (step + 1) dt.
-                history.iter_mut().for_each(|h| h.0 += 1);
+                let (history, failure, wall_seconds) = record(&mut sim, total, 0);
                 report.wall_seconds = wall_seconds;
                 report.steps = sim.time();
                 report.stable = failure.is_none();
