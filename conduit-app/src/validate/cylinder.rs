@@ -57,9 +57,9 @@ pub const PULSE_SECONDS: f64 = 8.0;
 /// channel fast against the shedding: the channel is a quarter-wave resonator (velocity held at
 /// the inlet, pressure at the outlet) whose lowest frequency c_s / (4 L) the lift's frequency
 /// St U_mean / D reaches at the ratio 4 St (L / D) Ma_mean = 26.4 Ma_mean: 0.91 at a peak of
-/// 0.03, 0.30 at 0.01. Measured on 2D-2 at 20 cells (quadratic walls): cD max 3.226 / 3.206 /
-/// 3.206 / 3.204 at 0.03 / 0.015 / 0.01 / 0.0075, and doubling the channel's length moved it by
-/// 0.057 at 0.03 but 0.005 at 0.015; at 40 cells 3.260 / 3.242 / 3.239 at 0.03 / 0.015 / 0.01.
+/// 0.03, 0.30 at 0.01. Measured on 2D-2 at 20 cells (quadratic walls): cD max 3.225 / 3.205 /
+/// 3.204 at 0.03 / 0.015 / 0.0075, and doubling the channel's length moved it by 0.056 at 0.03
+/// but 0.007 at 0.015; at 40 cells 3.260 / 3.242 / 3.239 at 0.03 / 0.015 / 0.01.
 pub const U_PEAK: f64 = 0.01;
 
 /// The peak inlet velocity of `conduit study cylinder` (2D-1 only, steady: no acoustics to
