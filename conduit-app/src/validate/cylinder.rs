@@ -104,7 +104,7 @@ impl CylinderCase {
     /// The default cells per diameter: 2D-1 and 2D-3, the coarsest grid (in steps of 4 from 20)
     /// at which every published figure of the case lies inside its bounds with the other
     /// defaults; 2D-2, the grid from which cD max and St stay inside and cL max stays within
-    /// 0.2% of its band (measured 0.988 at 40 cells and 0.989 at 48, with either TRT magic
+    /// 0.2% of its band (measured 0.988 at 40 cells and 0.989 at 48 and 56, with either TRT magic
     /// 3/16 or 1/12, against 0.99-1.01).
     pub fn default_n(self) -> usize {
         match self {
