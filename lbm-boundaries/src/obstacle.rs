@@ -206,6 +206,7 @@ impl<T: Real> Obstacle<T> {
         }
         let g = *populations.grid();
         let n = [g.nx() as i64, g.ny() as i64, g.nz() as i64];
+        let periodic = self.periodic;
         for link in &mut self.links {
             let q = link.q as usize;
             let c = L::C[q].map(|v| v as f64);
@@ -216,7 +217,6 @@ impl<T: Real> Obstacle<T> {
             };
             let delta = delta.clamp(1e-6, 1.0);
             // The fluid node `k` links behind this one, if it is fluid.
-            let periodic = self.periodic;
             let behind = |k: i64| -> Option<Site> {
                 let cell = [0, 1, 2].map(|a| {
                     let c = (p[a] - 0.5).round() as i64 - k * L::C[q][a] as i64;

@@ -10,7 +10,7 @@
 //! placement, which took the inlet node's cell face for the inlet) raised cD by 0.022, nearly half
 //! its error. The parabolic inlet is ramped over one flow-through of the cylinder region, and the
 //! cylinder's links are placed by Bouzidi's interpolation (quadratic by default) with
-//! momentum-exchange forces. Lattice peak inlet velocity 0.03 by default (`--u-peak`). The outlet is the
+//! momentum-exchange forces. Lattice peak inlet velocity 0.01 by default (`--u-peak`). The outlet is the
 //! do-nothing condition of the paper (zero normal stress, p = p0) imposed as a Zou-He pressure side
 //! with rho = 1: a zero-gradient copy (`Side::Outflow`) behind a velocity inlet has no pressure
 //! reference and lets the mean density drift (measured: +50% over 40k steps at n = 10).
@@ -51,6 +51,14 @@ pub const BOUNDS_2D3: [(&str, f64, f64); 3] = [
     ("cl_max", 0.47, 0.49),
     ("dp_end", -0.12, -0.11),
 ];
+/// Makes `bounds` (metric, lower, upper) the report's tolerances: it passes inside them.
+fn judge_by(report: &mut Report, bounds: &[(&str, f64, f64)]) {
+    for &(key, lo, hi) in bounds {
+        report.tolerance.insert(format!("{key}_min"), lo);
+        report.tolerance.insert(format!("{key}_max"), hi);
+    }
+}
+
 /// Length of case 2D-3's pulse, and of the run (s).
 pub const PULSE_SECONDS: f64 = 8.0;
 /// Default peak inlet velocity, lattice units (Ma 0.017). The lattice sound must cross the
@@ -287,10 +295,7 @@ impl Job for Cylinder {
                     .error
                     .insert("steady_residual".into(), steady.residual);
                 // Passing means inside the published bounds (the drag's and the lift's).
-                for (key, lo, hi) in BOUNDS_2D1 {
-                    report.tolerance.insert(format!("{key}_min"), lo);
-                    report.tolerance.insert(format!("{key}_max"), hi);
-                }
+                judge_by(&mut report, &BOUNDS_2D1);
                 details["published_bounds"] =
                     json!({ "cd": [5.57, 5.59], "cl": [0.0104, 0.0110], "dp": [0.1172, 0.1176] });
                 details["health_failure"] = steady.failure.into();
@@ -314,10 +319,7 @@ impl Job for Cylinder {
                 report.error.insert("cd_max".into(), cd_max);
                 report.error.insert("cl_max".into(), cl_max);
                 report.error.insert("dp_end".into(), dp_end);
-                for (key, lo, hi) in BOUNDS_2D3 {
-                    report.tolerance.insert(format!("{key}_min"), lo);
-                    report.tolerance.insert(format!("{key}_max"), hi);
-                }
+                judge_by(&mut report, &BOUNDS_2D3);
                 details["published_bounds"] = json!({ "cd_max": [2.93, 2.97], "cl_max": [0.47, 0.49], "dp_end": [-0.12, -0.11] });
                 details["reference_values"] = json!({ "cd_max": 2.950921575, "cd_max_time_s": 3.93625, "cl_max": 0.47795, "cl_max_time_s": 5.693125, "dp_end": -0.1116 });
                 details["cd_max_time_s"] = (cd_step as f64 / steps_per_second).into();
@@ -359,10 +361,7 @@ impl Job for Cylinder {
                 report.error.insert("cd_max".into(), cd_max);
                 report.error.insert("cl_max".into(), cl_max);
                 report.error.insert("strouhal".into(), strouhal);
-                for (key, lo, hi) in BOUNDS_2D2 {
-                    report.tolerance.insert(format!("{key}_min"), lo);
-                    report.tolerance.insert(format!("{key}_max"), hi);
-                }
+                judge_by(&mut report, &BOUNDS_2D2);
                 details["published_bounds"] = json!({ "cd_max": [3.22, 3.24], "cl_max": [0.99, 1.01], "strouhal": [0.295, 0.305] });
                 details["lift_periods_measured"] = (crossings.len().saturating_sub(1)).into();
                 if let Some(dir) = &self.out {
@@ -402,7 +401,7 @@ pub struct Args {
     pub case: CylinderCase,
     /// Cells per cylinder diameter [default: 20 for 2d-1, 40 for 2d-2 and 2d-3: the coarsest
     /// grids at which the case's published figures lie inside their bounds, but 2d-2's cL max,
-    /// 0.2% below its band at 40 and 48 cells].
+    /// 0.2% below its band at 40, 48 and 56 cells].
     #[arg(long, value_parser = super::count, allow_negative_numbers = true)]
     pub n: Option<usize>,
     /// Bounce-back on the cylinder: Bouzidi et al.'s (2001) quadratic or linear interpolation
